@@ -1,0 +1,1 @@
+"""MushroomRL agents of hiqarl: PPO locomotion (and, later, SAC navigation and adversary)."""

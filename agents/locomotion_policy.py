@@ -1,0 +1,114 @@
+"""The frozen low-level locomotion policy: export after training, load for evaluation/navigation.
+
+A policy folder holds ``policy.msh`` (the MushroomRL PPO agent with its observation normaliser),
+``env_config.json`` (the :class:`LocomotionEnvConfig` it was trained with: simulation options and
+command range, checked at deployment) and ``train_log.csv``.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import torch
+from mushroom_rl.core import Agent
+from mushroom_rl.policy import Policy
+
+from environments.go1_model import Go1SimConfig
+from environments.locomotion_config import CommandRange, LocomotionEnvConfig
+from hiqarl.checkpoint import CheckpointError, agent_from_bytes, agent_to_bytes
+from hiqarl.config import ConfigError, from_dict, to_dict
+from hiqarl.run_folder import atomic_write, atomic_write_json
+
+POLICY_FILE = "policy.msh"
+CONFIG_FILE = "env_config.json"
+
+
+def export_policy(agent: Agent, env_cfg: LocomotionEnvConfig, directory: str | Path,
+                  train_log: str | Path | None = None) -> Path:
+    """Write a policy folder (each file atomically) and return its path."""
+    directory = Path(directory)
+    blob = agent_to_bytes(agent, full_save=False)
+
+    def write_blob(tmp: str) -> None:
+        Path(tmp).write_bytes(blob)
+    atomic_write(directory / POLICY_FILE, write_blob)
+    atomic_write_json(directory / CONFIG_FILE, to_dict(env_cfg))
+    if train_log is not None and Path(train_log).exists():
+        atomic_write(directory / "train_log.csv", lambda tmp: shutil.copyfile(train_log, tmp))
+    return directory
+
+
+class _MeanPolicy(Policy):
+    """The mean action of a Gaussian torch policy (deterministic deployment)."""
+
+    def __init__(self, gaussian_policy):
+        self._gaussian = gaussian_policy
+
+    def draw_action(self, state: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            s = torch.as_tensor(np.asarray(state), dtype=torch.float32)
+            mu, _ = self._gaussian.get_mean_and_chol(s)
+        return mu.numpy().astype(np.float64)
+
+    def reset(self) -> None:
+        pass
+
+
+class LocomotionPolicy(Agent):
+    """Deterministic, frozen PPO locomotion policy as a MushroomRL ``Agent`` (``fit`` refuses).
+
+    ``draw_action`` takes preprocessed observations (as a ``Core`` gives them); :meth:`act` takes
+    raw observations of :class:`Go1Locomotion` (``(57,)`` or ``(N, 57)``), as the navigation level
+    calls it.
+    """
+
+    def __init__(self, ppo_agent: Agent, env_config: LocomotionEnvConfig):
+        super().__init__(ppo_agent.mdp_info, _MeanPolicy(ppo_agent.policy))
+        self.env_config = env_config
+        for pre in ppo_agent.preprocessors:
+            if hasattr(pre, "learning"):
+                pre.learning = False
+            self.add_preprocessor(pre)
+
+    def fit(self, dataset, **info):
+        raise RuntimeError("LocomotionPolicy is frozen; train with launchers/train_locomotion.py")
+
+    def act(self, raw_obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(raw_obs, dtype=np.float64)
+        for pre in self.preprocessors:
+            obs = pre(obs)
+        return self.draw_action(obs)
+
+    @classmethod
+    def load(cls, directory: str | Path) -> "LocomotionPolicy":
+        """Load a policy folder; a missing or damaged file raises :class:`CheckpointError`."""
+        directory = Path(directory)
+        policy_path, config_path = directory / POLICY_FILE, directory / CONFIG_FILE
+        for path in (policy_path, config_path):
+            if not path.is_file():
+                raise CheckpointError(f"locomotion policy folder {directory} lacks {path.name} "
+                                      f"(expected {POLICY_FILE} and {CONFIG_FILE})")
+        try:
+            env_cfg = from_dict(LocomotionEnvConfig, json.loads(config_path.read_text()))
+        except (ValueError, ConfigError) as err:
+            raise CheckpointError(f"{config_path} is not a locomotion config: {err}") from err
+        try:
+            agent = agent_from_bytes(policy_path.read_bytes())
+        except Exception as err:  # zipfile / pickle / torch errors of a corrupt file
+            raise CheckpointError(f"{policy_path} is corrupt or not a MushroomRL agent: "
+                                  f"{type(err).__name__}: {err}") from err
+        return cls(agent, env_cfg)
+
+    def check_compatible(self, sim: Go1SimConfig, commands: CommandRange | None = None) -> None:
+        """Refuse deployment with other simulation options or a wider command range."""
+        if sim != self.env_config.sim:
+            diffs = [f"{k}: policy {v!r} vs env {getattr(sim, k)!r}"
+                     for k, v in to_dict(self.env_config.sim).items()
+                     if to_dict(sim)[k] != v]
+            raise ConfigError("locomotion policy was trained with other simulation options: "
+                              + ", ".join(diffs))
+        if commands is not None and not self.env_config.commands.contains(commands):
+            raise ConfigError(f"command range {commands} exceeds the range the locomotion policy "
+                              f"was trained for {self.env_config.commands}")

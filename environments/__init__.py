@@ -1,0 +1,1 @@
+"""MushroomRL environments of hiqarl: the Go1 locomotion task (and, later, navigation)."""

@@ -1,0 +1,277 @@
+"""Velocity-conditioned Go1 locomotion at 50 Hz as a MushroomRL ``Environment`` (section 4.1).
+
+One class serves both uses: with ``n_envs=1`` it is an ordinary MushroomRL environment
+(``reset``/``step``); with ``n_envs=N`` the batched ``reset_all``/``step_all`` step N Go1s on all
+cores (``mujoco.batch.Batch``: C threads, results bit-identical at any thread count) and compute observations and rewards for the whole batch in numpy, which is what
+:class:`hiqarl.vector_core.VectorCore` drives.
+
+Observation (57 values, section 4.1), in this order:
+  joint positions - home (12), joint velocities (12), velocimeter (3), gyro (3),
+  projected gravity (3), trunk height (1), foot contacts (4), foot air times (4),
+  command vx, vy, wz (3), previous action (12).
+Action: 12 joint targets normalised around the home pose, target = home + action_scale * a,
+bounded to the actuators' control range.
+"""
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import mujoco
+import mujoco.batch
+import numpy as np
+from mushroom_rl.core import Environment, MDPInfo
+from mushroom_rl.utils.spaces import Box
+
+from environments.go1_model import Go1Indices, build_go1_model
+from environments.locomotion_config import CommandRange, LocomotionEnvConfig
+from environments.locomotion_rewards import TERMS, LocoState, reward_terms
+
+OBS_LAYOUT = (("joint_pos", 12), ("joint_vel", 12), ("lin_vel", 3), ("ang_vel", 3),
+              ("gravity", 3), ("height", 1), ("contact", 4), ("air_time", 4), ("command", 3),
+              ("last_action", 12))
+"""Names and sizes of the observation blocks, in order."""
+OBS_DIM = sum(n for _, n in OBS_LAYOUT)
+COMMAND_SLICE = slice(OBS_DIM - 15, OBS_DIM - 12)
+
+
+def obs_slice(name: str) -> slice:
+    """Where block ``name`` of :data:`OBS_LAYOUT` lies in the observation."""
+    start = 0
+    for block, size in OBS_LAYOUT:
+        if block == name:
+            return slice(start, start + size)
+        start += size
+    raise KeyError(f"unknown observation block {name!r}; blocks: {[b for b, _ in OBS_LAYOUT]}")
+
+
+def default_threads() -> int:
+    """Physics threads: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def projected_gravity(quat: np.ndarray) -> np.ndarray:
+    """World gravity direction (0, 0, -1) in the body frame, for (N, 4) quaternions (w, x, y, z)."""
+    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+    return -np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
+
+
+class Go1Locomotion(Environment):
+    """The Go1 velocity-tracking task of the paper's section 4.1 (Table 3 rewards)."""
+
+    def __init__(self, config: LocomotionEnvConfig = LocomotionEnvConfig(), n_envs: int = 1,
+                 seed: int = 0, n_threads: int | None = None):
+        config.validate()
+        self.cfg = config
+        self.n_envs = int(n_envs)
+        if self.n_envs < 1:
+            raise ValueError(f"n_envs={n_envs} must be >= 1")
+        self._model = build_go1_model(config.sim)
+        self.ix = Go1Indices.of(self._model)
+        rand = config.randomization
+        self.batch = mujoco.batch.Batch(self._model, nsim=self.n_envs,
+                                        nthread=n_threads or default_threads())
+        self._qpos, self._qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
+        self._ctrl, self._sensors = self.batch.bind("ctrl"), self.batch.bind("sensordata")
+        self._actuator_force = self.batch.bind("actuator_force")
+        self._friction = self.batch.expand("geom_friction") if rand.randomize_friction else None
+        self._mass = self.batch.expand("body_mass") if rand.randomize_mass else None
+        self._nominal_mass = self._model.body_mass.copy()
+        self._dt = config.sim.control_dt
+        self._act_low = (self.ix.ctrl_low - self.ix.home_ctrl) / config.sim.action_scale
+        self._act_high = (self.ix.ctrl_high - self.ix.home_ctrl) / config.sim.action_scale
+        self._command_steps = max(1, int(round(rand.command_interval_s / self._dt)))
+        self._push_steps = rand.push_interval_s / self._dt
+        self.env_steps = 0  # total control steps taken by the trainer (reward scheduling)
+        self.penalty_factor_override: float | None = None
+        n = self.n_envs
+        self.command = np.zeros((n, 3))
+        self.last_action = np.zeros((n, 12))
+        self.prev_joint_vel = np.zeros((n, 12))
+        self.air_time = np.zeros((n, 4))
+        self.last_contact = np.zeros((n, 4), dtype=bool)
+        self.command_age = np.zeros(n, dtype=np.int64)  # control steps since the last command change
+        self._next_push = np.zeros(n)
+        self.seed(seed)
+
+        obs_high = np.full(OBS_DIM, np.inf)
+        mdp_info = MDPInfo(Box(-obs_high, obs_high), Box(self._act_low, self._act_high),
+                           config.gamma, config.horizon, self._dt)
+        super().__init__(mdp_info)
+        self.reset_all()
+
+    # ------------------------------------------------------------------ MushroomRL single-env API
+    def seed(self, seed: int) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def reset(self, state=None) -> np.ndarray:
+        self._require_single("reset")
+        return self.reset_all()[0]
+
+    def step(self, action: np.ndarray):
+        self._require_single("step")
+        obs, reward, absorbing, info = self.step_all(np.asarray(action)[None])
+        return obs[0], float(reward[0]), bool(absorbing[0]), {k: v[0] for k, v in info.items()}
+
+    def render(self, record: bool = False):
+        raise NotImplementedError("use launchers/evaluate_locomotion.py for plots")
+
+    def _require_single(self, what: str) -> None:
+        if self.n_envs != 1:
+            raise RuntimeError(f"{what}() is the single-environment API; with n_envs={self.n_envs}"
+                               f" use {what}_all()")
+
+    # ------------------------------------------------------------------ batched API
+    @property
+    def penalty_factor(self) -> float:
+        if self.penalty_factor_override is not None:
+            return self.penalty_factor_override
+        return self.cfg.reward.penalty_factor(self.env_steps)
+
+    def reset_all(self, mask: np.ndarray | None = None) -> np.ndarray:
+        """Reset the environments where ``mask`` is true (all by default); return all observations."""
+        idx = np.arange(self.n_envs) if mask is None else np.flatnonzero(mask)
+        rand = self.cfg.randomization
+        if len(idx):
+            self.batch.reset(idx, keyframe=np.zeros(len(idx), dtype=int),
+                             stage=mujoco.mjtStage.mjSTAGE_NONE)
+            qpos = np.tile(self.ix.home_qpos, (len(idx), 1))
+            yaw = self._rng.uniform(-np.pi, np.pi, len(idx))
+            qpos[:, 3:7] = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], axis=1)
+            noise = self._rng.uniform(-rand.init_joint_noise, rand.init_joint_noise, (len(idx), 12))
+            qpos[:, 7:] = np.clip(qpos[:, 7:] + noise, self.ix.joint_low, self.ix.joint_high)
+            self._qpos[idx] = qpos
+            self._qvel[idx] = 0.0
+            self._ctrl[idx] = self.ix.home_ctrl
+            if self._friction is not None:
+                self._friction[idx, self.ix.floor_geom, 0] = self._rng.uniform(*rand.friction,
+                                                                               len(idx))
+            if self._mass is not None:
+                self._mass[idx] = self._nominal_mass * self._rng.uniform(
+                    *rand.mass_scale, size=(len(idx),) + self._nominal_mass.shape)
+                self.batch.set_const(idx)
+            self.batch.forward(idx)
+        self.last_action[idx] = 0.0
+        self.prev_joint_vel[idx] = 0.0
+        self.air_time[idx] = 0.0
+        self.last_contact[idx] = True
+        self._resample_commands(idx)
+        self._next_push[idx] = self._draw_push_interval(len(idx))
+        self._read()
+        return self._observe()
+
+    def set_commands(self, command: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Set (vx, vy, wz) commands; ones outside the trained range are refused."""
+        command = np.atleast_2d(np.asarray(command, dtype=np.float64))
+        check_command_range(command, self.cfg.commands)
+        idx = np.arange(self.n_envs) if mask is None else np.flatnonzero(mask)
+        self.command[idx] = command if len(command) == len(idx) else command[0]
+        self.command_age[idx] = 0
+
+    def step_all(self, action: np.ndarray):
+        """Advance every environment one control step; returns obs, reward, absorbing, info."""
+        action = np.clip(np.asarray(action, dtype=np.float64).reshape(self.n_envs, 12),
+                         self._act_low, self._act_high)
+        self._ctrl[:] = self.ix.home_ctrl + self.cfg.sim.action_scale * action
+        self.batch.step(nstep=self.cfg.sim.n_substeps)
+        self._read()
+        self.command_age += 1
+
+        contact = self._contact
+        contact_filt = contact | self.last_contact
+        first_contact = (self.air_time > 0) & contact_filt
+        self.air_time += self._dt
+        state = LocoState(
+            lin_vel=self._lin_vel, ang_vel=self._ang_vel, gravity=self._gravity,
+            height=self._height, joint_pos=self._joint_pos,
+            joint_acc=(self._joint_vel - self.prev_joint_vel) / self._dt, torques=self._torque,
+            action=action, last_action=self.last_action, first_contact=first_contact,
+            air_time=self.air_time.copy(), contact=contact, self_collision=self._self_contact,
+            command=self.command.copy(), joint_low=self.ix.joint_low, joint_high=self.ix.joint_high)
+        terms = reward_terms(state, self.cfg.reward, self.penalty_factor)
+        reward = np.sum(list(terms.values()), axis=0)
+        if self.cfg.reward.only_positive:
+            reward = np.maximum(reward, 0.0)
+        self.air_time *= ~contact_filt
+        self.last_contact = contact
+        self.prev_joint_vel = self._joint_vel.copy()
+        self.last_action = action
+
+        fell = (self._height < self.cfg.fall_height) | (-self._gravity[:, 2] < self.cfg.fall_tilt_cos)
+        info: dict[str, Any] = {"fell": fell, "lin_vel": self._lin_vel.copy(),
+                                "ang_vel": self._ang_vel.copy(), "command": self.command.copy(),
+                                "command_age": self.command_age.copy()}
+        info.update({"reward_" + k: v for k, v in terms.items()})
+
+        self._domain_randomisation_step()
+        return self._observe(), reward, fell, info
+
+    # ------------------------------------------------------------------ internals
+    def _draw_push_interval(self, n: int) -> np.ndarray:
+        return self._rng.uniform(0.5, 1.5, n) * self._push_steps
+
+    def _resample_commands(self, idx: np.ndarray) -> None:
+        if len(idx) == 0:
+            return
+        c = self.cfg.commands
+        low = np.array([c.vx[0], c.vy[0], c.wz[0]])
+        high = np.array([c.vx[1], c.vy[1], c.wz[1]])
+        cmd = self._rng.uniform(low, high, size=(len(idx), 3))
+        zero = self._rng.random(len(idx)) < self.cfg.randomization.zero_command_prob
+        cmd[zero] = 0.0
+        self.command[idx] = cmd
+        self.command_age[idx] = 0
+
+    def _domain_randomisation_step(self) -> None:
+        """Section 4.1: commands resampled within episodes, pushes of the trunk's velocity."""
+        stale = self.command_age >= self._command_steps
+        if stale.any():
+            self._resample_commands(np.flatnonzero(stale))
+        rand = self.cfg.randomization
+        if rand.push_velocity > 0:
+            self._next_push -= 1
+            due = np.flatnonzero(self._next_push <= 0)
+            if len(due):
+                self._qvel[due, 0:2] += self._rng.uniform(-rand.push_velocity,
+                                                          rand.push_velocity, (len(due), 2))
+            self._next_push[due] = self._draw_push_interval(len(due))
+
+    def _read(self) -> None:
+        qpos, sens = self._qpos.copy(), self._sensors.copy()
+        self._torque = self._actuator_force.copy()
+        self._joint_pos = qpos[:, 7:]
+        self._joint_vel = self._qvel[:, 6:].copy()
+        self._height = qpos[:, 2]
+        self._gravity = projected_gravity(qpos[:, 3:7])
+        self._lin_vel = sens[:, self.ix.velocimeter]
+        self._ang_vel = sens[:, self.ix.gyro]
+        self._contact = sens[:, self.ix.touch] > self.cfg.contact_force_threshold
+        self._self_contact = sens[:, self.ix.self_contact] > 0
+
+    def _observe(self) -> np.ndarray:
+        return np.concatenate([
+            self._joint_pos - self.ix.home_qpos[7:], self._joint_vel, self._lin_vel,
+            self._ang_vel, self._gravity, self._height[:, None], self._contact.astype(np.float64),
+            self.air_time, self.command, self.last_action], axis=1)
+
+    def stop(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+REWARD_TERM_NAMES = tuple(TERMS)
+
+
+def check_command_range(command: np.ndarray, trained: CommandRange) -> None:
+    """Refuse commands outside the range a policy was trained on, naming the offending value."""
+    for j, name in enumerate(("vx", "vy", "wz")):
+        lo, hi = getattr(trained, name)
+        bad = (command[:, j] < lo - 1e-9) | (command[:, j] > hi + 1e-9)
+        if np.any(bad):
+            raise ValueError(f"command {name}={command[bad][0, j]:.3f} is outside the range the "
+                             f"policy was trained for [{lo}, {hi}]")

@@ -1,0 +1,78 @@
+"""Single-file, atomic checkpoints of a MushroomRL agent plus the trainer's own state."""
+from __future__ import annotations
+
+import io
+import os
+import pickle
+import random
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from mushroom_rl.core import Agent
+
+from hiqarl.run_folder import atomic_write
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that is missing, corrupt or belongs to another run."""
+
+
+def agent_to_bytes(agent: Agent, full_save: bool = True) -> bytes:
+    """The agent's MushroomRL zip archive as bytes."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "agent.msh"
+        agent.save(path, full_save=full_save)
+        return path.read_bytes()
+
+
+def agent_from_bytes(blob: bytes) -> Agent:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "agent.msh"
+        path.write_bytes(blob)
+        return Agent.load(path)
+
+
+def rng_state() -> dict[str, Any]:
+    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(),
+            "python": random.getstate()}
+
+
+def set_rng_state(state: dict[str, Any]) -> None:
+    torch.set_rng_state(state["torch"])
+    np.random.set_state(state["numpy"])
+    random.setstate(state["python"])
+
+
+def save_checkpoint(path: str | os.PathLike, agents: dict[str, Agent], state: dict[str, Any]) -> None:
+    """Write agents (full MushroomRL saves) and ``state`` to one file, atomically."""
+    payload = {"agents": {name: agent_to_bytes(a) for name, a in agents.items()},
+               "state": state, "rng": rng_state()}
+
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as fh:
+            pickle.dump(payload, fh, protocol=pickle.HIGHEST_PROTOCOL)
+    atomic_write(path, write)
+
+
+def load_checkpoint(path: str | os.PathLike, restore_rng: bool = True
+                    ) -> tuple[dict[str, Agent], dict[str, Any]]:
+    """Read a checkpoint written by :func:`save_checkpoint`; a damaged file raises CheckpointError."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {path} does not exist")
+    try:
+        with open(path, "rb") as fh:
+            payload = pickle.load(fh)
+        agents = {name: agent_from_bytes(blob) for name, blob in payload["agents"].items()}
+        state = payload["state"]
+    except (pickle.UnpicklingError, EOFError, KeyError, zipfile.BadZipFile, ValueError,
+            AttributeError, TypeError, io.UnsupportedOperation) as err:
+        raise CheckpointError(f"checkpoint {path} is corrupt or not a hiqarl checkpoint: "
+                              f"{type(err).__name__}: {err}") from err
+    if restore_rng:
+        set_rng_state(payload["rng"])
+    return agents, state

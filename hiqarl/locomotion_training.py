@@ -1,0 +1,233 @@
+"""Training the low-level Go1 locomotion policy with PPO: experiment config, run folder, resume.
+
+One experiment, top to bottom: build the batched :class:`Go1Locomotion`, a
+:class:`KLAdaptivePPO` agent and a :class:`VectorCore`; per iteration collect
+``n_envs * steps_per_env`` transitions (Table 1: batch 2048), fit, append one CSV row; checkpoint
+every few minutes; export the policy at the end. A finished run is not redone and a killed run
+resumes from its last checkpoint.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from agents.locomotion_policy import export_policy
+from agents.ppo import PPOConfig, build_ppo_agent
+from environments.locomotion import REWARD_TERM_NAMES, Go1Locomotion
+from environments.locomotion_config import LocomotionEnvConfig
+from hiqarl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from hiqarl.config import ConfigError, from_dict, require, to_dict
+from hiqarl.run_folder import atomic_write_json, write_run_metadata
+from hiqarl.vector_core import VectorCore
+
+
+@dataclasses.dataclass(frozen=True)
+class LocomotionTrainConfig:
+    """The locomotion experiment."""
+
+    env: LocomotionEnvConfig = LocomotionEnvConfig()
+    """The task (simulation options, commands, rewards, randomisation)."""
+    ppo: PPOConfig = PPOConfig()
+    """PPO hyper-parameters (Table 1)."""
+    n_envs: int = 64
+    """Environments stepped together, one batched policy call per step."""
+    steps_per_env: int = 32
+    """Steps per environment per iteration: batch = n_envs * steps_per_env (Table 1: 2048)."""
+    total_env_steps: int = 25_000_000
+    """Training length in control steps (the paper does not give one)."""
+    seed: int = 0
+    """Seed of the environments, torch and numpy."""
+    checkpoint_minutes: float = 5.0
+    """Wall-clock minutes between checkpoints."""
+    physics_threads: int = 0
+    """Threads stepping the physics (0: every core this process may use)."""
+    fit_threads: int = 0
+    """Torch threads during PPO fits (0: every core; collection always uses one)."""
+
+    def validate(self) -> None:
+        require(self.n_envs >= 1, f"n_envs={self.n_envs} must be >= 1")
+        require(self.steps_per_env >= 1, f"steps_per_env={self.steps_per_env} must be >= 1")
+        require(self.total_env_steps >= self.batch_size,
+                f"total_env_steps={self.total_env_steps} must be >= one batch ({self.batch_size})")
+        require(self.seed >= 0, f"seed={self.seed} must be a non-negative integer")
+        require(self.checkpoint_minutes > 0, "checkpoint_minutes must be > 0")
+
+    @property
+    def batch_size(self) -> int:
+        return self.n_envs * self.steps_per_env
+
+    @property
+    def n_iterations(self) -> int:
+        return math.ceil(self.total_env_steps / self.batch_size)
+
+
+PRESETS: dict[str, LocomotionTrainConfig] = {
+    # Minutes on 2 cores: checks the whole pipeline, does not learn to walk.
+    "quick": LocomotionTrainConfig(n_envs=16, steps_per_env=32, total_env_steps=16 * 32 * 20,
+                                   checkpoint_minutes=1.0),
+    # The shipped policy's settings: Table 1 PPO, batch 2048 = 64 envs x 32 steps.
+    "paper": LocomotionTrainConfig(),
+}
+
+
+def preset(name: str) -> LocomotionTrainConfig:
+    if name not in PRESETS:
+        raise ConfigError(f"unknown config preset {name!r}; allowed: {sorted(PRESETS)}")
+    return PRESETS[name]
+
+
+LOG_FIELDS = (["iteration", "env_steps", "wall_s", "steps_per_s", "episodes", "mean_return",
+               "mean_episode_length", "fall_rate", "mean_step_reward", "penalty_factor",
+               "actor_loss", "kl", "clip_fraction", "lr", "entropy", "policy_std", "value_mean"]
+              + ["reward_" + t for t in REWARD_TERM_NAMES])
+
+
+class LocomotionTrainer:
+    """Owns one run folder ``results/runs/locomotion/ppo/seed-<n>/``."""
+
+    def __init__(self, cfg: LocomotionTrainConfig, run_dir: str | Path):
+        cfg.validate()
+        self.cfg = cfg
+        self.run_dir = Path(run_dir)
+        self.ckpt_path = self.run_dir / "checkpoint.pkl"
+        self.log_path = self.run_dir / "log.csv"
+        self.done_path = self.run_dir / "done.json"
+        self._check_existing_config()
+
+    # ------------------------------------------------------------------ run folder
+    def _check_existing_config(self) -> None:
+        saved = self.run_dir / "config.json"
+        if saved.exists():
+            import json
+            try:
+                old = from_dict(LocomotionTrainConfig, json.loads(saved.read_text()))
+            except (ConfigError, ValueError) as err:
+                raise CheckpointError(f"{saved} is not a locomotion config: {err}") from err
+            if old != self.cfg:
+                diff = _config_diff(to_dict(old), to_dict(self.cfg))
+                raise ConfigError(f"{self.run_dir} holds a run of another config ({diff}); "
+                                  "use another --run-dir or the same config")
+
+    @property
+    def finished(self) -> bool:
+        return self.done_path.exists()
+
+    # ------------------------------------------------------------------ training
+    def train(self, quiet: bool = False, command: list[str] | None = None) -> dict[str, Any]:
+        if self.finished:
+            import json
+            return json.loads(self.done_path.read_text())
+        cfg = self.cfg
+        torch.manual_seed(cfg.seed)
+        np.random.seed(cfg.seed)
+        env = Go1Locomotion(cfg.env, n_envs=cfg.n_envs, seed=cfg.seed,
+                            n_threads=cfg.physics_threads or None)
+        if self.ckpt_path.exists():
+            agents, state = load_checkpoint(self.ckpt_path)
+            agent = agents["ppo"]
+            env._rng.bit_generator.state = state["env_rng"]
+            iteration, env_steps, wall = state["iteration"], state["env_steps"], state["wall_s"]
+            self._truncate_log(iteration)
+        else:
+            write_run_metadata(self.run_dir, to_dict(cfg), command)
+            agent = build_ppo_agent(env.info, cfg.ppo)
+            iteration, env_steps, wall = 0, 0, 0.0
+            self._truncate_log(0)
+        core = VectorCore(agent, env)
+        fit_threads = cfg.fit_threads or torch.get_num_threads()
+        last_ckpt = time.monotonic()
+        bar = tqdm(total=cfg.n_iterations, initial=iteration, disable=quiet, dynamic_ncols=True,
+                   desc="locomotion PPO")
+        while iteration < cfg.n_iterations:
+            t0 = time.perf_counter()
+            env.env_steps = env_steps
+            torch.set_num_threads(1)
+            dataset, info = core.collect(cfg.steps_per_env)
+            torch.set_num_threads(fit_threads)
+            agent.fit(dataset, **info)
+            iteration += 1
+            env_steps += cfg.batch_size
+            dt = time.perf_counter() - t0
+            wall += dt
+            row = self._log_row(iteration, env_steps, wall, dt, env, agent, core, dataset, info)
+            self._append_log(row)
+            bar.update(1)
+            bar.set_postfix(ret=f"{row['mean_return']:.2f}", fall=f"{row['fall_rate']:.2f}",
+                            len=f"{row['mean_episode_length']:.0f}")
+            if time.monotonic() - last_ckpt > 60 * cfg.checkpoint_minutes:
+                self._checkpoint(agent, env, iteration, env_steps, wall)
+                last_ckpt = time.monotonic()
+        bar.close()
+        self._checkpoint(agent, env, iteration, env_steps, wall)
+        export_policy(agent, cfg.env, self.run_dir / "policy", train_log=self.log_path)
+        summary = {"iterations": iteration, "env_steps": env_steps, "train_wall_s": wall}
+        atomic_write_json(self.done_path, summary)
+        return summary
+
+    def _checkpoint(self, agent, env, iteration, env_steps, wall) -> None:
+        save_checkpoint(self.ckpt_path, {"ppo": agent}, {
+            "iteration": iteration, "env_steps": env_steps, "wall_s": wall,
+            "env_rng": env._rng.bit_generator.state})
+        export_policy(agent, self.cfg.env, self.run_dir / "policy", train_log=self.log_path)
+
+    # ------------------------------------------------------------------ log
+    def _log_row(self, iteration, env_steps, wall, dt, env, agent, core, dataset, info):
+        episodes = core.pop_episode_stats()
+        rewards = np.array([s[2] for s in dataset])
+        row: dict[str, Any] = {
+            "iteration": iteration, "env_steps": env_steps, "wall_s": round(wall, 2),
+            "steps_per_s": round(self.cfg.batch_size / dt, 1), "episodes": len(episodes),
+            "mean_return": float(np.mean([e["return"] for e in episodes])) if episodes else math.nan,
+            "mean_episode_length": (float(np.mean([e["length"] for e in episodes]))
+                                    if episodes else math.nan),
+            "fall_rate": (float(np.mean([e["absorbing"] for e in episodes]))
+                          if episodes else math.nan),
+            "mean_step_reward": float(rewards.mean()), "penalty_factor": env.penalty_factor,
+        }
+        row.update(agent.fit_stats)
+        for term in REWARD_TERM_NAMES:
+            row["reward_" + term] = float(np.mean(info["reward_" + term]))
+        return row
+
+    def _append_log(self, row: dict[str, Any]) -> None:
+        new = not self.log_path.exists()
+        with open(self.log_path, "a", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=LOG_FIELDS, extrasaction="ignore")
+            if new:
+                writer.writeheader()
+            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+
+    def _truncate_log(self, iteration: int) -> None:
+        """Drop log rows newer than the checkpoint being resumed (they will be redone)."""
+        if not self.log_path.exists():
+            return
+        with open(self.log_path, newline="") as fh:
+            rows = [r for r in csv.DictReader(fh) if int(r["iteration"]) <= iteration]
+        tmp = self.log_path.with_suffix(".csv.tmp")
+        with open(tmp, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=LOG_FIELDS)
+            writer.writeheader()
+            writer.writerows(rows)
+        shutil.move(tmp, self.log_path)
+
+
+def _config_diff(a: dict, b: dict, prefix: str = "") -> str:
+    out = []
+    for key in sorted(set(a) | set(b)):
+        va, vb = a.get(key), b.get(key)
+        if isinstance(va, dict) and isinstance(vb, dict):
+            sub = _config_diff(va, vb, prefix + key + ".")
+            if sub:
+                out.append(sub)
+        elif va != vb:
+            out.append(f"{prefix}{key}: {va!r} -> {vb!r}")
+    return ", ".join(out)

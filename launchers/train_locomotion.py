@@ -1,0 +1,59 @@
+"""Train the Go1 low-level locomotion policy with PPO (paper section 4.1, Tables 1 and 3).
+
+    python launchers/train_locomotion.py --config paper --seed 0 [key=value ...]
+        [--run-dir DIR] [--export results/pretrained/locomotion]
+
+Writes results/runs/locomotion/ppo/seed-<n>/ (config.json, run_info.json, log.csv,
+checkpoint.pkl, policy/). Rerunning the same command resumes a killed run and skips a finished one.
+"""
+from __future__ import annotations
+
+import argparse
+import shlex
+import shutil
+import sys
+from pathlib import Path
+
+from hiqarl.checkpoint import CheckpointError
+from hiqarl.config import ConfigError, override, parse_overrides
+from hiqarl.locomotion_training import PRESETS, LocomotionTrainer, preset
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", default="quick", help=f"preset: {sorted(PRESETS)}")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--run-dir", type=Path, default=None)
+    parser.add_argument("--export", type=Path, default=None,
+                        help="copy the finished policy folder here (with the command)")
+    parser.add_argument("--quiet", action="store_true")
+    parser.add_argument("overrides", nargs="*", help="config overrides key=value, e.g. ppo.actor_lr=3e-4")
+    args = parser.parse_args(argv)
+    try:
+        if args.seed < 0:
+            raise ConfigError(f"--seed {args.seed} must be a non-negative integer")
+        cfg = override(preset(args.config), {**parse_overrides(args.overrides), "seed": args.seed})
+        run_dir = args.run_dir or ROOT / "results" / "runs" / "locomotion" / "ppo" / f"seed-{args.seed}"
+        trainer = LocomotionTrainer(cfg, run_dir)
+    except (ConfigError, CheckpointError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    command = ["python", "launchers/train_locomotion.py"] + (argv if argv is not None else sys.argv[1:])
+    if trainer.finished:
+        print(f"{run_dir} is finished; nothing to do")
+    summary = trainer.train(quiet=args.quiet, command=command)
+    print(f"done: {summary}")
+    if args.export:
+        shutil.copytree(run_dir / "policy", args.export, dirs_exist_ok=True)
+        for name in ("config.json", "run_info.json"):
+            shutil.copyfile(run_dir / name, args.export / f"train_{name}")
+        (args.export / "COMMAND").write_text(" ".join(shlex.quote(c) for c in command) + "\n")
+        print(f"exported the policy to {args.export}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,27 @@
+"""hiqarl: reproduction package of Hi-QARL (Holgado-Alvarez, Reddi, D'Eramo)."""
+from setuptools import find_packages, setup
+
+setup(
+    name="hiqarl",
+    version="0.1.0",
+    description=(
+        "Dynamic obstacle avoidance with bounded-rationality adversarial RL (Hi-QARL): "
+        "Unitree Go1 in MuJoCo, PPO locomotion, SAC navigation, SPDL curriculum"
+    ),
+    python_requires=">=3.10",
+    packages=find_packages(include=["hiqarl", "hiqarl.*", "environments", "environments.*",
+                                    "agents", "agents.*"]),
+    install_requires=[
+        # 1.10.2 hard-pins torch 2.5.1 and numpy 1.24.
+        "mushroom-rl==1.10.1",
+        "mujoco>=3.2",
+        "mujoco-menagerie>=2026.10",
+        "torch>=2.1",
+        "numpy>=1.24",
+        "scipy>=1.10",
+        "gymnasium>=0.29",
+        "matplotlib>=3.7",
+        "tqdm>=4.60",
+    ],
+    extras_require={"test": ["pytest>=7"]},
+)

@@ -43,8 +43,9 @@ class PPOConfig:
     """Initial actor learning rate (adapted by the KL schedule)."""
     critic_lr: float = 1e-3
     """Critic learning rate (Adam)."""
-    lr_bounds: tuple[float, float] = (1e-5, 1e-2)
-    """The KL schedule keeps the actor learning rate in this range."""
+    lr_bounds: tuple[float, float] = (1e-5, 1e-3)
+    """The KL schedule keeps the actor learning rate in this range (with 64-sample minibatches
+    an upper bound of 1e-2, rsl_rl's, collapsed the policy std within 1M steps here)."""
     max_grad_norm: float = 1.0
     """Actor gradient-norm clip."""
     actor_hidden: tuple[int, ...] = (256, 256, 128)
@@ -53,7 +54,7 @@ class PPOConfig:
     """Critic hidden layers (not in the paper)."""
     activation: str = "relu"
     """Hidden activation: elu, relu or tanh (ELU is ~10x slower than ReLU in torch's CPU build)."""
-    init_std: float = 0.5
+    init_std: float = 0.8
     """Initial policy standard deviation in normalised action units."""
     normalize_observations: bool = True
     """Running mean/std normalisation of observations (saved with the policy)."""

@@ -1,6 +1,8 @@
 """Single-file, atomic checkpoints of a MushroomRL agent plus the trainer's own state."""
 from __future__ import annotations
 
+import contextlib
+import functools
 import io
 import os
 import pickle
@@ -29,11 +31,25 @@ def agent_to_bytes(agent: Agent, full_save: bool = True) -> bytes:
         return path.read_bytes()
 
 
+@contextlib.contextmanager
+def _pickled_torch_objects():
+    """MushroomRL 1.10 stores whole torch modules and optimisers and loads them with a plain
+    ``torch.load``, which torch >= 2.6 refuses by default (weights_only). Allow full unpickling
+    while one of our own archives is read: like any pickle, only load checkpoints you trust."""
+    original = torch.load
+    torch.load = functools.partial(original, weights_only=False)
+    try:
+        yield
+    finally:
+        torch.load = original
+
+
 def agent_from_bytes(blob: bytes) -> Agent:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "agent.msh"
         path.write_bytes(blob)
-        return Agent.load(path)
+        with _pickled_torch_objects():
+            return Agent.load(path)
 
 
 def rng_state() -> dict[str, Any]:

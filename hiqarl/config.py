@@ -95,6 +95,11 @@ def to_dict(cfg: Any) -> dict[str, Any]:
 
 
 def _validated(cfg: T) -> T:
+    """Run ``validate()`` of ``cfg`` and of every nested config."""
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        if dataclasses.is_dataclass(value):
+            _validated(value)
     check = getattr(cfg, "validate", None)
     if callable(check):
         check()

@@ -1,0 +1,52 @@
+"""Evaluate a locomotion policy: fall rate and velocity-tracking errors, plus a velocity plot.
+
+    python launchers/evaluate_locomotion.py --policy results/pretrained/locomotion \
+        --episodes 50 --seed 0 --output results/pretrained/locomotion/eval.json
+
+Writes the JSON (fall_rate, lin_vel_error [m/s], yaw_rate_error [rad/s], ...) and, beside it, a
+PNG of commanded against achieved velocities for the first episode.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from agents.locomotion_policy import LocomotionPolicy
+from hiqarl.checkpoint import CheckpointError
+from hiqarl.config import ConfigError
+from hiqarl.locomotion_evaluation import LocomotionEvalConfig, evaluate_locomotion, plot_trace
+from hiqarl.run_folder import atomic_write_json
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policy", type=Path, required=True, help="policy folder")
+    parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--output", type=Path, required=True, help="metrics JSON file")
+    parser.add_argument("--plot", type=Path, default=None,
+                        help="velocity plot PNG (default: next to --output)")
+    args = parser.parse_args(argv)
+    try:
+        if args.output.suffix != ".json":
+            raise ConfigError(f"--output {args.output} must be a .json file")
+        cfg = LocomotionEvalConfig(episodes=args.episodes, seed=args.seed)
+        cfg.validate()
+        policy = LocomotionPolicy.load(args.policy)
+        metrics = evaluate_locomotion(policy, cfg)
+    except (ConfigError, CheckpointError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    plot = args.plot or args.output.with_suffix(".png")
+    trace = metrics.pop("trace")
+    metrics.update({"policy": str(args.policy), "seed": args.seed, "plot": str(plot)})
+    atomic_write_json(args.output, metrics)
+    plot_trace(trace, str(plot))
+    print({k: v for k, v in metrics.items() if k not in ("policy", "plot")})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

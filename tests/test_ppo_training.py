@@ -1,0 +1,130 @@
+"""PPO on the Go1: learning on a tiny budget, save/load, resume, finished runs, bad input."""
+import csv
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from agents.locomotion_policy import LocomotionPolicy, export_policy
+from agents.ppo import PPOConfig, build_ppo_agent
+from environments.go1_model import Go1SimConfig
+from environments.locomotion import Go1Locomotion
+from environments.locomotion_config import CommandRange
+from hiqarl.checkpoint import CheckpointError, load_checkpoint
+from hiqarl.config import ConfigError, override
+from hiqarl.locomotion_training import LocomotionTrainConfig, LocomotionTrainer, preset
+from launchers import train_locomotion
+
+TINY = override(preset("quick"), {"n_envs": 32, "steps_per_env": 32, "total_env_steps": 32 * 32 * 16})
+
+
+def read_log(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_tiny_training_run_survives_longer(tmp_path):
+    summary = LocomotionTrainer(TINY, tmp_path).train(quiet=True)
+    assert summary["env_steps"] == 32 * 32 * 16
+    rows = read_log(tmp_path / "log.csv")
+    assert len(rows) == 16
+    def mean_len(rs):
+        vals = [float(r["mean_episode_length"]) for r in rs if r["mean_episode_length"] != "nan"]
+        return np.mean(vals)
+    # a random policy falls within ~30 steps; a few PPO updates keep it standing much longer
+    assert mean_len(rows[-4:]) > 1.5 * mean_len(rows[:4])
+    for term in ("reward_tracking_lin_vel", "reward_height", "reward_feet_symmetry"):
+        assert term in rows[0]
+
+
+def test_policy_save_load_round_trip(tmp_path):
+    env = Go1Locomotion(n_envs=4, seed=3)
+    agent = build_ppo_agent(env.info, PPOConfig())
+    obs = env.reset_all()
+    agent.preprocessors[0](obs + 1.0)  # move the normaliser away from its initial state
+    export_policy(agent, env.cfg, tmp_path)
+    loaded = LocomotionPolicy.load(tmp_path)
+    expected = agent.policy.get_mean_and_chol(
+        torch.as_tensor(agent.preprocessors[0].normalize(obs), dtype=torch.float32))[0]
+    assert np.allclose(loaded.act(obs), expected.detach().numpy(), atol=1e-6)
+    assert loaded.env_config == env.cfg
+    # frozen: acting does not move the normaliser
+    before = loaded.preprocessors[0].mean.copy()
+    loaded.act(obs * 3)
+    assert np.array_equal(before, loaded.preprocessors[0].mean)
+    with pytest.raises(RuntimeError, match="frozen"):
+        loaded.fit([])
+
+
+def test_compatibility_checks_name_the_difference(tmp_path):
+    env = Go1Locomotion(n_envs=1)
+    export_policy(build_ppo_agent(env.info, PPOConfig()), env.cfg, tmp_path)
+    policy = LocomotionPolicy.load(tmp_path)
+    policy.check_compatible(Go1SimConfig(), CommandRange(vx=(-0.5, 0.5)))
+    with pytest.raises(ConfigError, match="kp: policy 35.0 vs env 100.0"):
+        policy.check_compatible(Go1SimConfig(kp=100.0))
+    with pytest.raises(ConfigError, match="exceeds"):
+        policy.check_compatible(Go1SimConfig(), CommandRange(wz=(-2.0, 2.0)))
+
+
+def test_missing_or_corrupt_policy_is_refused(tmp_path):
+    with pytest.raises(CheckpointError, match="lacks policy.msh"):
+        LocomotionPolicy.load(tmp_path)
+    (tmp_path / "policy.msh").write_bytes(b"not a zip")
+    (tmp_path / "env_config.json").write_text(json.dumps({}))
+    with pytest.raises(CheckpointError, match="corrupt"):
+        LocomotionPolicy.load(tmp_path)
+
+
+def test_resume_after_kill_and_finished_run_not_redone(tmp_path, monkeypatch):
+    cfg = override(TINY, {"total_env_steps": 32 * 32 * 6, "checkpoint_minutes": 1e-6})
+    trainer = LocomotionTrainer(cfg, tmp_path)
+    calls = {"n": 0}
+    original = trainer._append_log
+
+    def killed_after_three(row):
+        original(row)
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt  # the process dies after logging iteration 3
+    monkeypatch.setattr(trainer, "_append_log", killed_after_three)
+    with pytest.raises(KeyboardInterrupt):
+        trainer.train(quiet=True)
+    _, state = load_checkpoint(tmp_path / "checkpoint.pkl", restore_rng=False)
+    assert state["iteration"] == 2  # the checkpoint after iteration 3 was never written
+    resumed = LocomotionTrainer(cfg, tmp_path)
+    summary = resumed.train(quiet=True)
+    assert summary["iterations"] == 6
+    rows = read_log(tmp_path / "log.csv")
+    assert [int(r["iteration"]) for r in rows] == [1, 2, 3, 4, 5, 6]
+    assert (tmp_path / "policy" / "policy.msh").exists()
+    mtime = (tmp_path / "log.csv").stat().st_mtime_ns
+    assert LocomotionTrainer(cfg, tmp_path).train(quiet=True) == summary
+    assert (tmp_path / "log.csv").stat().st_mtime_ns == mtime
+
+
+def test_run_folder_of_another_config_is_refused(tmp_path):
+    cfg = override(TINY, {"total_env_steps": 32 * 32})
+    LocomotionTrainer(cfg, tmp_path).train(quiet=True)
+    other = override(cfg, {"ppo.actor_lr": 3e-4})
+    with pytest.raises(ConfigError, match="ppo.actor_lr"):
+        LocomotionTrainer(other, tmp_path)
+
+
+def test_corrupt_checkpoint_is_refused(tmp_path):
+    cfg = override(TINY, {"total_env_steps": 32 * 32})
+    trainer = LocomotionTrainer(cfg, tmp_path)
+    (tmp_path / "checkpoint.pkl").write_bytes(b"garbage")
+    with pytest.raises(CheckpointError, match="corrupt"):
+        trainer.train(quiet=True)
+
+
+def test_launcher_refuses_bad_input_before_writing(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert train_locomotion.main(["--config", "quick", "--run-dir", str(run), "ppo.bogus=1"]) == 2
+    assert "ppo.bogus" in capsys.readouterr().err
+    assert train_locomotion.main(["--config", "huge", "--run-dir", str(run)]) == 2
+    assert "'huge'" in capsys.readouterr().err
+    assert train_locomotion.main(["--seed", "-1", "--run-dir", str(run)]) == 2
+    assert not run.exists()

@@ -30,8 +30,9 @@ class PPOConfig:
     lam: float = 0.95
     """Table 1 'lam' (GAE lambda)."""
     target_kl: float = 0.03
-    """Table 1 'target kl': the learning rate is divided by 1.5 when the minibatch KL exceeds
-    2x this and multiplied by 1.5 when it is below half (rsl_rl's adaptive schedule)."""
+    """Table 1 'target kl': before each minibatch step the learning rate is divided by 1.5 when
+    the minibatch KL(old || current) exceeds 2x this and multiplied by 1.5 when it is below half
+    (rsl_rl's adaptive schedule)."""
     ent_coeff: float = 0.0
     """Table 1 'entropy coefficient'."""
     n_epochs_policy: int = 2
@@ -68,6 +69,27 @@ class PPOConfig:
         require(self.init_std > 0, f"init_std={self.init_std} must be > 0")
 
 
+class DiagonalGaussianTorchPolicy(GaussianTorchPolicy):
+    """MushroomRL's Gaussian policy with its diagonal covariance used as such: the same
+    distribution, log-probabilities and entropy, computed with an independent Normal instead of a
+    full-covariance MultivariateNormal (cheaper sampling and log-probabilities)."""
+
+    def distribution_t(self, state):
+        mu = self._mu(state, **self._predict_params, output_tensor=True)
+        return torch.distributions.Independent(
+            torch.distributions.Normal(mu, torch.exp(self._log_sigma)), 1)
+
+    def mean_t(self, state: torch.Tensor) -> torch.Tensor:
+        """The mean action, calling the torch network directly (no Regressor bookkeeping)."""
+        return self._mu.model.network(state)
+
+    def draw_action(self, state):
+        with torch.inference_mode():
+            mu = self.mean_t(torch.as_tensor(np.asarray(state), dtype=torch.float32))
+            action = mu + torch.exp(self._log_sigma) * torch.randn_like(mu)
+        return action.numpy()
+
+
 class KLAdaptivePPO(PPO):
     """MushroomRL PPO whose actor step size follows the target KL (Table 1)."""
 
@@ -98,8 +120,8 @@ class KLAdaptivePPO(PPO):
 
     def _update_policy(self, obs, act, adv, old_log_p):
         with torch.no_grad():
-            old_mu, old_chol = self.policy.get_mean_and_chol(obs)
-            old_sigma = torch.diagonal(old_chol)
+            old_mu = self.policy.mean_t(obs)
+            old_sigma = torch.exp(self.policy._log_sigma)
         n = len(obs)
         batch = self._batch_size()
         losses, kls, clip_fracs = [], [], []
@@ -107,7 +129,14 @@ class KLAdaptivePPO(PPO):
             perm = torch.randperm(n)
             for start in range(0, n, batch):
                 idx = perm[start:start + batch]
-                log_p = self.policy.log_prob_t(obs[idx], act[idx])
+                mu = self.policy.mean_t(obs[idx])
+                sigma = torch.exp(self.policy._log_sigma)
+                dist = torch.distributions.Independent(torch.distributions.Normal(mu, sigma), 1)
+                log_p = dist.log_prob(act[idx])[:, None]
+                with torch.no_grad():  # KL(old || current) on this minibatch, before the step (rsl_rl)
+                    kl = torch.sum(torch.log(sigma / old_sigma) + (old_sigma ** 2 + (
+                        old_mu[idx] - mu) ** 2) / (2 * sigma ** 2) - 0.5, dim=-1).mean().item()
+                self._adapt_lr(kl)
                 ratio = torch.exp(log_p - old_log_p[idx])
                 clipped = torch.clamp(ratio, 1 - self._eps_ppo(), 1 + self._eps_ppo())
                 loss = -torch.mean(torch.min(ratio * adv[idx], clipped * adv[idx]))
@@ -116,15 +145,9 @@ class KLAdaptivePPO(PPO):
                 loss.backward()
                 torch.nn.utils.clip_grad_norm_(self.policy.parameters(), self._max_grad_norm)
                 self._optimizer.step()
-                with torch.no_grad():
-                    mu, chol = self.policy.get_mean_and_chol(obs[idx])
-                    sigma = torch.diagonal(chol)
-                    kl = torch.sum(torch.log(sigma / old_sigma) + (old_sigma ** 2 + (
-                        old_mu[idx] - mu) ** 2) / (2 * sigma ** 2) - 0.5, dim=-1).mean().item()
-                self._adapt_lr(kl)
                 losses.append(loss.item())
                 kls.append(kl)
-                clip_fracs.append(float(((ratio - 1).abs() > self._eps_ppo()).float().mean()))
+                clip_fracs.append(float(((ratio.detach() - 1).abs() > self._eps_ppo()).float().mean()))
         self.fit_stats = {"actor_loss": float(np.mean(losses)), "kl": float(np.mean(kls)),
                           "clip_fraction": float(np.mean(clip_fracs)), "lr": self.learning_rate}
 
@@ -143,7 +166,7 @@ def build_ppo_agent(mdp_info, cfg: PPOConfig) -> KLAdaptivePPO:
     cfg.validate()
     obs_shape = mdp_info.observation_space.shape
     act_shape = mdp_info.action_space.shape
-    policy = GaussianTorchPolicy(MLP, obs_shape, act_shape, std_0=cfg.init_std,
+    policy = DiagonalGaussianTorchPolicy(MLP, obs_shape, act_shape, std_0=cfg.init_std,
                                  hidden=cfg.actor_hidden, activation=cfg.activation,
                                  output_gain=0.01)
     critic_params = dict(network=MLP, optimizer={"class": torch.optim.Adam,

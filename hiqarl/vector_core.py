@@ -59,8 +59,8 @@ class VectorCore(Core):
             self._reset_envs(None)
         n = self.n_envs
         horizon = self.mdp.info.horizon
-        buf: dict[str, list] = defaultdict(list)
-        for _ in range(steps_per_env):
+        buf: dict[str, np.ndarray] = {}
+        for t in range(steps_per_env):
             states = self._states
             actions = np.asarray(self.agent.draw_action(states)).reshape(n, -1)
             next_states, rewards, absorbing, info = self.mdp.step_all(actions)
@@ -70,20 +70,20 @@ class VectorCore(Core):
             last = absorbing | (self._ep_steps >= horizon)
             for key, value in (("s", states), ("a", actions), ("r", rewards),
                                ("ss", next_states), ("ab", absorbing), ("last", last)):
-                buf[key].append(value)
+                _store(buf, key, t, value, steps_per_env)
             for key, value in info.items():
-                buf["info_" + key].append(value)
+                _store(buf, "info_" + key, t, value, steps_per_env)
             self._states = next_states
             if last.any():
                 self._finish_episodes(last, absorbing)
                 self._reset_envs(last)
-        stacked = {k: np.stack(v, axis=1) for k, v in buf.items()}  # (n_envs, T, ...)
+        stacked = buf  # (n_envs, T, ...)
         stacked["last"][:, -1] = True  # segment ends bootstrap from V(s')
-        dataset = [(stacked["s"][e, t], stacked["a"][e, t], float(stacked["r"][e, t]),
-                    stacked["ss"][e, t], bool(stacked["ab"][e, t]), bool(stacked["last"][e, t]))
-                   for e in range(n) for t in range(steps_per_env)]
-        info = {k[5:]: list(v.reshape((n * steps_per_env,) + v.shape[2:]))
-                for k, v in stacked.items() if k.startswith("info_")}
+        flat = {k: v.reshape((n * steps_per_env,) + v.shape[2:]) for k, v in stacked.items()}
+        dataset = list(zip(flat["s"], flat["a"], flat["r"].tolist(), flat["ss"],
+                           flat["ab"].tolist(), flat["last"].tolist()))
+        # info values are arrays aligned with the dataset (MushroomRL's Core gives lists)
+        info = {k[5:]: v for k, v in flat.items() if k.startswith("info_")}
         return dataset, info
 
     # ------------------------------------------------------------------ evaluation
@@ -155,3 +155,15 @@ class VectorCore(Core):
     def pop_episode_stats(self) -> list[dict[str, Any]]:
         out, self.episode_stats = self.episode_stats, []
         return out
+
+    def reset_episodes(self) -> None:
+        """Start fresh episodes at the next collect."""
+        self._states = None
+
+
+def _store(buf: dict[str, np.ndarray], key: str, t: int, value, steps_per_env: int) -> None:
+    """Write step ``t`` of a batched value into its (n_envs, T, ...) buffer."""
+    value = np.asarray(value)
+    if key not in buf:
+        buf[key] = np.empty((value.shape[0], steps_per_env) + value.shape[1:], dtype=value.dtype)
+    buf[key][:, t] = value

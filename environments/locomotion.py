@@ -114,7 +114,9 @@ class Go1Locomotion(Environment):
     def step(self, action: np.ndarray):
         self._require_single("step")
         obs, reward, absorbing, info = self.step_all(np.asarray(action)[None])
-        return obs[0], float(reward[0]), bool(absorbing[0]), {k: v[0] for k, v in info.items()}
+        info = {k: v[0] for k, v in info.items()}
+        info.update(zip(("reward_" + t for t in REWARD_TERM_NAMES), info.pop("reward_terms")))
+        return obs[0], float(reward[0]), bool(absorbing[0]), info
 
     def render(self, record: bool = False):
         raise NotImplementedError("use launchers/evaluate_locomotion.py for plots")
@@ -191,8 +193,9 @@ class Go1Locomotion(Environment):
             action=action, last_action=self.last_action, first_contact=first_contact,
             air_time=self.air_time.copy(), contact=contact, self_collision=self._self_contact,
             command=self.command.copy(), joint_low=self.ix.joint_low, joint_high=self.ix.joint_high)
-        terms = reward_terms(state, self.cfg.reward, self.penalty_factor)
-        reward = np.sum(list(terms.values()), axis=0)
+        terms = np.stack(list(reward_terms(state, self.cfg.reward, self.penalty_factor).values()),
+                         axis=1)  # (N, len(REWARD_TERM_NAMES))
+        reward = terms.sum(axis=1)
         if self.cfg.reward.only_positive:
             reward = np.maximum(reward, 0.0)
         self.air_time *= ~contact_filt
@@ -201,10 +204,11 @@ class Go1Locomotion(Environment):
         self.last_action = action
 
         fell = (self._height < self.cfg.fall_height) | (-self._gravity[:, 2] < self.cfg.fall_tilt_cos)
-        info: dict[str, Any] = {"fell": fell, "lin_vel": self._lin_vel.copy(),
-                                "ang_vel": self._ang_vel.copy(), "command": self.command.copy(),
-                                "command_age": self.command_age.copy()}
-        info.update({"reward_" + k: v for k, v in terms.items()})
+        # _read() made fresh arrays this step: no copies needed but for the mutable command state
+        info: dict[str, Any] = {"fell": fell, "lin_vel": self._lin_vel, "ang_vel": self._ang_vel,
+                                "command": self.command.copy(),
+                                "command_age": self.command_age.copy(),
+                                "reward_terms": terms}
 
         self._domain_randomisation_step()
         return self._observe(), reward, fell, info
@@ -265,6 +269,7 @@ class Go1Locomotion(Environment):
 
 
 REWARD_TERM_NAMES = tuple(TERMS)
+"""Column order of ``info["reward_terms"]``: the weighted terms of Table 3."""
 
 
 def check_command_range(command: np.ndarray, trained: CommandRange) -> None:

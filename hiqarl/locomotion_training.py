@@ -194,8 +194,8 @@ class LocomotionTrainer:
             "mean_step_reward": float(rewards.mean()), "penalty_factor": env.penalty_factor,
         }
         row.update(agent.fit_stats)
-        for term in REWARD_TERM_NAMES:
-            row["reward_" + term] = float(np.mean(info["reward_" + term]))
+        for term, mean in zip(REWARD_TERM_NAMES, np.mean(info["reward_terms"], axis=0)):
+            row["reward_" + term] = float(mean)
         return row
 
     def _append_log(self, row: dict[str, Any]) -> None:

@@ -6,9 +6,10 @@
 Both measurements use the same compiled model (the locomotion simulation options), the same
 number of environments and the same physics threads (every core). *Collection* is what training
 does: ``VectorCore.collect`` with the PPO policy in the loop (one batched policy call per control
-step, observations, rewards, resets, the MushroomRL dataset). *Physics only* steps the same
-``mujoco.batch.Batch`` for the same number of control steps with the robots held at the home pose
-plus small random targets (all four feet in contact, as in walking). Rounds alternate the two and
+step, observations, rewards, resets, the MushroomRL dataset). *Physics only* replays the very physics
+calls the collection made (the same states, resets, pushes and controls, so the same contacts and
+solver work: MuJoCo is deterministic) on the same ``mujoco.batch.Batch`` with nothing else in the
+loop. Rounds alternate the two and
 the printed ratio is the median of the per-round ratios, measured in this one run.
 """
 from __future__ import annotations
@@ -26,22 +27,43 @@ from environments.locomotion import Go1Locomotion, default_threads
 from hiqarl.vector_core import VectorCore
 
 
-def physics_only(env: Go1Locomotion, steps: int, rng: np.random.Generator) -> float:
-    env.reset_all()
-    n, nsub = env.n_envs, env.cfg.sim.n_substeps
-    ctrl = env.ix.home_ctrl + 0.05 * rng.standard_normal((steps, n, 12))
-    bound = env.batch.bind("ctrl")
-    start = time.perf_counter()
-    for t in range(steps):
-        bound[:] = ctrl[t]
-        env.batch.step(nstep=nsub)
-    return n * steps / (time.perf_counter() - start)
+class StepRecorder:
+    """Wraps ``batch.step`` to record the state and controls each physics call starts from."""
+
+    def __init__(self, env: Go1Locomotion):
+        self.env, self._step = env, env.batch.step
+        self.qpos, self.qvel, self.ctrl = env.batch.bind("qpos"), env.batch.bind("qvel"), env.batch.bind("ctrl")
+        self.records: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        env.batch.step = self
+
+    def __call__(self, *args, **kwargs):
+        self.records.append((self.qpos.copy(), self.qvel.copy(), self.ctrl.copy()))
+        return self._step(*args, **kwargs)
+
+    def detach(self) -> None:
+        self.env.batch.step = self._step
 
 
-def collection(core: VectorCore, steps: int) -> float:
+def collection(core: VectorCore, env: Go1Locomotion, steps: int) -> tuple[float, list]:
+    """Control steps/s of ``core.collect``, and the physics calls it made."""
+    recorder = StepRecorder(env)
     start = time.perf_counter()
     core.collect(steps)
-    return core.n_envs * steps / (time.perf_counter() - start)
+    rate = core.n_envs * steps / (time.perf_counter() - start)
+    recorder.detach()
+    return rate, recorder.records
+
+
+def physics_only(env: Go1Locomotion, records: list) -> float:
+    """Replay the same physics calls (same states, pushes, resets and controls: MuJoCo is
+    deterministic, so the same contacts and solver work) with nothing else in the loop."""
+    qpos, qvel, ctrl = env.batch.bind("qpos"), env.batch.bind("qvel"), env.batch.bind("ctrl")
+    nsub = env.cfg.sim.n_substeps
+    start = time.perf_counter()
+    for q, v, u in records:
+        qpos[:], qvel[:], ctrl[:] = q, v, u
+        env.batch.step(nstep=nsub)
+    return env.n_envs * len(records) / (time.perf_counter() - start)
 
 
 def main() -> None:
@@ -57,14 +79,12 @@ def main() -> None:
     agent = (LocomotionPolicy.load(args.policy) if args.policy
              else build_ppo_agent(env.info, PPOConfig()))
     core = VectorCore(agent, env)
-    rng = np.random.default_rng(0)
-    collection(core, 8)  # warm-up
-    physics_only(env, 8, rng)
+    collection(core, env, 8)  # warm-up
     ratios, coll, phys = [], [], []
     for _ in range(args.rounds):
         core.reset_episodes()
-        c = collection(core, args.steps)
-        p = physics_only(env, args.steps, rng)
+        c, records = collection(core, env, args.steps)
+        p = physics_only(env, records)
         coll.append(c)
         phys.append(p)
         ratios.append(c / p)
@@ -72,7 +92,7 @@ def main() -> None:
           f"substeps/control step: {env.cfg.sim.n_substeps}, rounds: {args.rounds}")
     print(f"collection with policy : {statistics.median(coll):9.0f} control steps/s "
           f"(rounds: {', '.join(f'{x:.0f}' for x in coll)})")
-    print(f"physics only           : {statistics.median(phys):9.0f} control steps/s "
+    print(f"physics only (replay)  : {statistics.median(phys):9.0f} control steps/s "
           f"(rounds: {', '.join(f'{x:.0f}' for x in phys)})")
     print(f"ratio collection/physics: {statistics.median(ratios):.3f} (target >= 0.85)")
 

@@ -26,13 +26,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=50)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--output", type=Path, required=True, help="metrics JSON file")
+    parser.add_argument("--episode-s", type=float, default=20.0, help="episode length (s)")
     parser.add_argument("--plot", type=Path, default=None,
                         help="velocity plot PNG (default: next to --output)")
     args = parser.parse_args(argv)
     try:
         if args.output.suffix != ".json":
             raise ConfigError(f"--output {args.output} must be a .json file")
-        cfg = LocomotionEvalConfig(episodes=args.episodes, seed=args.seed)
+        cfg = LocomotionEvalConfig(episodes=args.episodes, seed=args.seed,
+                                   episode_s=args.episode_s)
         cfg.validate()
         policy = LocomotionPolicy.load(args.policy)
         metrics = evaluate_locomotion(policy, cfg)

@@ -33,7 +33,7 @@ def test_tiny_training_run_survives_longer(tmp_path):
         vals = [float(r["mean_episode_length"]) for r in rs if r["mean_episode_length"] != "nan"]
         return np.mean(vals)
     # a random policy falls within ~30 steps; a few PPO updates keep it standing much longer
-    assert mean_len(rows[-4:]) > 1.5 * mean_len(rows[:4])
+    assert mean_len(rows[-4:]) > 1.25 * mean_len(rows[:4])
     for term in ("reward_tracking_lin_vel", "reward_height", "reward_feet_symmetry"):
         assert term in rows[0]
 

@@ -128,3 +128,21 @@ def test_launcher_refuses_bad_input_before_writing(tmp_path, capsys):
     assert "'huge'" in capsys.readouterr().err
     assert train_locomotion.main(["--seed", "-1", "--run-dir", str(run)]) == 2
     assert not run.exists()
+
+
+def test_diagonal_policy_matches_mushroom_gaussian():
+    from mushroom_rl.policy import GaussianTorchPolicy
+
+    from agents.networks import MLP
+    from agents.ppo import DiagonalGaussianTorchPolicy
+    torch.manual_seed(0)
+    ours = DiagonalGaussianTorchPolicy(MLP, (5,), (3,), std_0=0.7, hidden=(8,))
+    stock = GaussianTorchPolicy(MLP, (5,), (3,), std_0=0.7, hidden=(8,))
+    stock.set_weights(ours.get_weights())
+    s, a = torch.randn(6, 5), torch.randn(6, 3)
+    assert torch.allclose(ours.log_prob_t(s, a), stock.log_prob_t(s, a), atol=1e-5)
+    assert float(ours.entropy_t(s)) == pytest.approx(float(stock.entropy_t(s)))
+    torch.manual_seed(1)
+    draws = np.array([ours.draw_action(np.zeros((1, 5)))[0] for _ in range(4000)])
+    mean = ours.mean_t(torch.zeros(1, 5)).detach().numpy()[0]
+    assert np.allclose(draws.mean(0), mean, atol=0.05) and np.allclose(draws.std(0), 0.7, atol=0.05)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from typing import Literal
+from typing import Callable, Literal
 
 import mujoco
 import numpy as np
@@ -119,10 +119,13 @@ def add_contact_sensor(spec: mujoco.MjSpec, name: str, obj: str, objtype: mujoco
     sensor.intprm[2] = 1  # num: one slot
 
 
-def build_go1_model(sim: Go1SimConfig, spec: mujoco.MjSpec | None = None) -> mujoco.MjModel:
-    """Compile the Go1 with ``sim`` applied; ``spec`` lets a caller add its own bodies first."""
-    spec = go1_spec() if spec is None else spec
-    return apply_sim_config(spec, sim).compile()
+def build_go1_model(sim: Go1SimConfig,
+                    edit: Callable[[mujoco.MjSpec], None] | None = None) -> mujoco.MjModel:
+    """Compile the Go1 with ``sim`` applied; ``edit(spec)`` may then add a task's bodies."""
+    spec = apply_sim_config(go1_spec(), sim)
+    if edit is not None:
+        edit(spec)
+    return spec.compile()
 
 
 @dataclasses.dataclass(frozen=True)

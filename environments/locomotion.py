@@ -69,7 +69,7 @@ class Go1Locomotion(Environment):
         self.n_envs = int(n_envs)
         if self.n_envs < 1:
             raise ValueError(f"n_envs={n_envs} must be >= 1")
-        self._model = build_go1_model(config.sim)
+        self._model = build_go1_model(config.sim, edit=self._edit_spec)
         self.ix = Go1Indices.of(self._model)
         rand = config.randomization
         self.batch = mujoco.batch.Batch(self._model, nsim=self.n_envs,
@@ -101,7 +101,21 @@ class Go1Locomotion(Environment):
         mdp_info = MDPInfo(Box(-obs_high, obs_high), Box(self._act_low, self._act_high),
                            config.gamma, config.horizon, self._dt)
         super().__init__(mdp_info)
+        self._init_task()
         self.reset_all()
+
+    # ------------------------------------------------------------------ hooks for derived tasks
+    def _edit_spec(self, spec: mujoco.MjSpec) -> None:
+        """Add task bodies to the Go1 scene before it is compiled (none for locomotion)."""
+
+    def _init_task(self) -> None:
+        """Bind task fields of the compiled batch; may replace ``self._mdp_info``."""
+
+    def _reset_task(self, idx: np.ndarray) -> None:
+        """Write the task's part of the initial state of environments ``idx`` (before forward)."""
+
+    def _after_reset(self, idx: np.ndarray) -> None:
+        """Task bookkeeping of freshly reset environments ``idx`` (state already read)."""
 
     # ------------------------------------------------------------------ MushroomRL single-env API
     def seed(self, seed: int) -> None:
@@ -155,6 +169,7 @@ class Go1Locomotion(Environment):
                 self._mass[idx] = self._nominal_mass * self._rng.uniform(
                     *rand.mass_scale, size=(len(idx),) + self._nominal_mass.shape)
                 self.batch.set_const(idx)
+            self._reset_task(idx)
             self.batch.forward(idx)
         self.last_action[idx] = 0.0
         self.prev_joint_vel[idx] = 0.0
@@ -163,6 +178,7 @@ class Go1Locomotion(Environment):
         self._resample_commands(idx)
         self._next_push[idx] = self._draw_push_interval(len(idx))
         self._read()
+        self._after_reset(idx)
         return self._observe()
 
     def set_commands(self, command: np.ndarray, mask: np.ndarray | None = None) -> None:
@@ -175,13 +191,7 @@ class Go1Locomotion(Environment):
 
     def step_all(self, action: np.ndarray):
         """Advance every environment one control step; returns obs, reward, absorbing, info."""
-        action = np.clip(np.asarray(action, dtype=np.float64).reshape(self.n_envs, 12),
-                         self._act_low, self._act_high)
-        self._ctrl[:] = self.ix.home_ctrl + self.cfg.sim.action_scale * action
-        self.batch.step(nstep=self.cfg.sim.n_substeps)
-        self._read()
-        self.command_age += 1
-
+        action = self._step_physics(action)
         contact = self._contact
         contact_filt = contact | self.last_contact
         first_contact = (self.air_time > 0) & contact_filt
@@ -198,12 +208,8 @@ class Go1Locomotion(Environment):
         reward = terms.sum(axis=1)
         if self.cfg.reward.only_positive:
             reward = np.maximum(reward, 0.0)
-        self.air_time *= ~contact_filt
-        self.last_contact = contact
-        self.prev_joint_vel = self._joint_vel.copy()
-        self.last_action = action
-
-        fell = (self._height < self.cfg.fall_height) | (-self._gravity[:, 2] < self.cfg.fall_tilt_cos)
+        self._update_proprioception(action, contact_filt)
+        fell = self._fell()
         # _read() made fresh arrays this step: no copies needed but for the mutable command state
         info: dict[str, Any] = {"fell": fell, "lin_vel": self._lin_vel, "ang_vel": self._ang_vel,
                                 "command": self.command.copy(),
@@ -214,6 +220,27 @@ class Go1Locomotion(Environment):
         return self._observe(), reward, fell, info
 
     # ------------------------------------------------------------------ internals
+    def _step_physics(self, action: np.ndarray) -> np.ndarray:
+        """Clip the normalised joint action, step the physics one control period, read the
+        state; returns the clipped action."""
+        action = np.clip(np.asarray(action, dtype=np.float64).reshape(self.n_envs, 12),
+                         self._act_low, self._act_high)
+        self._ctrl[:] = self.ix.home_ctrl + self.cfg.sim.action_scale * action
+        self.batch.step(nstep=self.cfg.sim.n_substeps)
+        self._read()
+        self.command_age += 1
+        return action
+
+    def _update_proprioception(self, action: np.ndarray, contact_filt: np.ndarray) -> None:
+        """Per-step state the next observation needs: air times, contacts, action, velocities."""
+        self.air_time *= ~contact_filt
+        self.last_contact = self._contact
+        self.prev_joint_vel = self._joint_vel.copy()
+        self.last_action = action
+
+    def _fell(self) -> np.ndarray:
+        return (self._height < self.cfg.fall_height) | (-self._gravity[:, 2] < self.cfg.fall_tilt_cos)
+
     def _draw_push_interval(self, n: int) -> np.ndarray:
         return self._rng.uniform(0.5, 1.5, n) * self._push_steps
 

@@ -1,0 +1,95 @@
+"""The one config of the navigation task: layout, rates, obstacle, rewards (Tables 4 and 5)."""
+from __future__ import annotations
+
+import dataclasses
+
+from hiqarl.config import require
+from environments.locomotion_config import CommandRange, LocomotionEnvConfig, RandomizationConfig
+from environments.navigation_layouts import LAYOUTS
+
+
+@dataclasses.dataclass(frozen=True)
+class NavigationRewardScales:
+    """Weights of Table 4 (navigation) and Table 5 (adversary)."""
+
+    moving_to_target: float = 1.0
+    """Table 4 'Moving to target' heading . velocity: here the robot's velocity (m/s) projected
+    on the unit vector towards the target."""
+    heading: float = 0.5
+    """Table 4 'Heading reward' exp(-|yaw - yaw_target|); the table prints exp(+|.|), a sign
+    typo (reference.md s.1)."""
+    reach_target: float = 10.0
+    """Table 4 'Reach target bonus' 1{d <= reach_radius}, paid while at the target."""
+    collision: float = 1.0
+    """Table 4 'Collision penalty' -10 * 1{obstacle contact} - 5 * 1{wall contact}."""
+    stall: float = -10.0
+    """Table 4 'Stall penalty' 1{d > reach_radius and |v_xy| < 0.1}."""
+    adversary_tracking: float = 1.0
+    """Table 5 'Antagonist position tracking' exp(-|y_robot - y_obstacle|)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class NavigationEnvConfig:
+    """The Go1 navigation task with a moving adversarial obstacle."""
+
+    locomotion: LocomotionEnvConfig = LocomotionEnvConfig(
+        randomization=RandomizationConfig(push_velocity=0.0, command_interval_s=1e9))
+    """The low-level task whose simulation options and command range the navigation level
+    uses; pushes and automatic command changes are off (the navigation policy commands)."""
+    layout: str = "training"
+    """Layout name: training or benchmark."""
+    n_static: int = -1
+    """Static obstacles placed each episode (-1: the layout's default)."""
+    nav_hz: float = 10.0
+    """Rate of the navigation and adversary policies (Hz); must divide the 50 Hz control rate."""
+    history: int = 3
+    """Navigation frames in the observation (current first), spaced one navigation step apart."""
+    obstacle_speed: float = 0.6
+    """Adversary action 1 moves the obstacle at this lateral speed (m/s)."""
+    reach_radius: float = 0.5
+    """Target reached within this distance (m), Table 4."""
+    stall_speed: float = 0.1
+    """Table 4 stall threshold on |v_xy| (m/s)."""
+    obstacle_penalty: float = -10.0
+    """Table 4 collision penalty for an obstacle contact."""
+    wall_penalty: float = -5.0
+    """Table 4 collision penalty for a wall contact."""
+    scales: NavigationRewardScales = NavigationRewardScales()
+    """Reward weights."""
+    terminate_on_collision: bool = False
+    """End the episode at the first collision (the benchmark's strict definition uses True)."""
+    terminate_on_reach: bool = False
+    """End the episode when the target is reached (False: the bonus pays for staying there)."""
+    episode_s: float = 20.0
+    """Episode length (s). Table 2's horizon 1000 read as low-level steps: 20 s at 50 Hz."""
+    gamma: float = 0.99
+    """Discount per navigation step (Table 2)."""
+
+    def validate(self) -> None:
+        require(self.layout in LAYOUTS, f"unknown layout {self.layout!r}; allowed: {sorted(LAYOUTS)}")
+        control_hz = 1.0 / self.locomotion.sim.control_dt
+        ratio = control_hz / self.nav_hz if self.nav_hz > 0 else 0.0
+        require(self.nav_hz > 0 and abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1,
+                f"nav_hz={self.nav_hz} must divide the control rate {control_hz:g} Hz "
+                f"(allowed e.g. {[control_hz / k for k in (1, 2, 5, 10)]})")
+        require(self.history >= 1, f"history={self.history} must be >= 1")
+        require(self.obstacle_speed >= 0, f"obstacle_speed={self.obstacle_speed} must be >= 0")
+        require(self.reach_radius > 0 and self.episode_s > 0, "reach_radius and episode_s > 0")
+        layout = LAYOUTS[self.layout]
+        require(self.n_static == -1 or 0 <= self.n_static <= layout.max_static,
+                f"layout {self.layout!r} can place 0..{layout.max_static} static obstacles, "
+                f"not n_static={self.n_static}")
+
+    @property
+    def decimation(self) -> int:
+        """Low-level control steps per navigation step (k)."""
+        return int(round(1.0 / (self.locomotion.sim.control_dt * self.nav_hz)))
+
+    @property
+    def horizon(self) -> int:
+        """Episode length in low-level control steps."""
+        return int(round(self.episode_s / self.locomotion.sim.control_dt))
+
+    @property
+    def commands(self) -> CommandRange:
+        return self.locomotion.commands

@@ -1,0 +1,154 @@
+"""Room and maze layouts of the navigation task as data, and the random placement of obstacles.
+
+All geometry is in the world frame, metres; boxes are axis-aligned and given by centre and half
+sizes. A layout is frozen data: walls, the start and target regions, the moving obstacle's lane
+and the regions where static obstacles may be placed. The paper gives no geometry (reference.md
+section 1: "room and maze geometry" is left open); these are our choices.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from hiqarl.config import ConfigError
+
+
+@dataclasses.dataclass(frozen=True)
+class Box2D:
+    """An axis-aligned box: centre (x, y) and half sizes (hx, hy)."""
+
+    x: float
+    y: float
+    hx: float
+    hy: float
+
+    def overlaps(self, other: "Box2D", margin: float = 0.0) -> bool:
+        return (abs(self.x - other.x) < self.hx + other.hx + margin
+                and abs(self.y - other.y) < self.hy + other.hy + margin)
+
+
+@dataclasses.dataclass(frozen=True)
+class Region:
+    """A rectangle x in [x0, x1], y in [y0, y1] from which positions are drawn uniformly."""
+
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+
+    def sample(self, rng: np.random.Generator) -> np.ndarray:
+        return np.array([rng.uniform(self.x0, self.x1), rng.uniform(self.y0, self.y1)])
+
+    def box(self, margin: float = 0.0) -> Box2D:
+        return Box2D((self.x0 + self.x1) / 2, (self.y0 + self.y1) / 2,
+                     (self.x1 - self.x0) / 2 + margin, (self.y1 - self.y0) / 2 + margin)
+
+
+@dataclasses.dataclass(frozen=True)
+class Layout:
+    """One navigation world."""
+
+    name: str
+    walls: tuple[Box2D, ...]
+    """Wall boxes (outer walls and inner maze walls)."""
+    start: Region
+    """Where the robot's trunk starts."""
+    start_yaw: tuple[float, float]
+    """Initial heading range (rad); 0 faces +x, towards the targets."""
+    target: Region
+    """Where the target marker is placed."""
+    moving_obstacle_x: float
+    """The moving obstacle slides along y at this x."""
+    moving_obstacle_y: tuple[float, float]
+    """Range of the moving obstacle's centre y (kept inside the room)."""
+    moving_obstacle_half: tuple[float, float, float]
+    """Half sizes of the moving box (x, y, z)."""
+    static_region: Region | None = None
+    """Where static obstacles' centres may be drawn (None: the layout holds none)."""
+    static_half: tuple[float, float, float] = (0.25, 0.25, 0.3)
+    """Half sizes of each static box."""
+    n_static: int = 0
+    """Static obstacles placed at random each episode."""
+    max_static: int = 0
+    """The most static obstacles the layout can place."""
+    clearance: float = 0.45
+    """Minimum gap (m) between a static obstacle and the start or target region, another
+    obstacle, a wall, or the moving obstacle's lane (about one Go1 body length)."""
+
+    @property
+    def wall_height(self) -> float:
+        return 0.5
+
+    def moving_obstacle_box(self, y: float) -> Box2D:
+        hx, hy, _ = self.moving_obstacle_half
+        return Box2D(self.moving_obstacle_x, y, hx, hy)
+
+    def moving_lane(self) -> Box2D:
+        hx, hy, _ = self.moving_obstacle_half
+        lo, hi = self.moving_obstacle_y
+        return Box2D(self.moving_obstacle_x, (lo + hi) / 2, hx, (hi - lo) / 2 + hy)
+
+    def with_static(self, n: int) -> "Layout":
+        """This layout with ``n`` static obstacles; more than it can place is refused."""
+        if n < 0 or n > self.max_static:
+            raise ConfigError(f"layout {self.name!r} can place 0..{self.max_static} static "
+                              f"obstacles, not {n}")
+        return dataclasses.replace(self, n_static=n)
+
+    def place_static(self, rng: np.random.Generator, tries: int = 1000) -> list[Box2D]:
+        """Draw ``n_static`` boxes that overlap neither the start nor the target region, the
+        walls, the moving obstacle's lane, nor each other (each with ``clearance``)."""
+        if self.n_static == 0:
+            return []
+        hx, hy, _ = self.static_half
+        keep_out = [self.start.box(), self.target.box(), self.moving_lane(), *self.walls]
+        placed: list[Box2D] = []
+        for _ in range(tries):
+            x, y = self.static_region.sample(rng)
+            box = Box2D(float(x), float(y), hx, hy)
+            if any(box.overlaps(other, self.clearance) for other in keep_out + placed):
+                continue
+            placed.append(box)
+            if len(placed) == self.n_static:
+                return placed
+        raise RuntimeError(f"could not place {self.n_static} static obstacles in layout "
+                           f"{self.name!r} after {tries} tries")
+
+
+def _room(x0: float, x1: float, y0: float, y1: float, t: float = 0.05) -> tuple[Box2D, ...]:
+    """Four walls of thickness 2t enclosing [x0, x1] x [y0, y1]."""
+    cx, cy, hx, hy = (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2
+    return (Box2D(cx, y1 + t, hx + 2 * t, t), Box2D(cx, y0 - t, hx + 2 * t, t),
+            Box2D(x0 - t, cy, t, hy), Box2D(x1 + t, cy, t, hy))
+
+
+LAYOUTS: dict[str, Layout] = {
+    # An 8 m x 4 m room; the robot starts on the left, the target is on the right and the moving
+    # obstacle slides across the room half way (paper Fig. 1).
+    "training": Layout(
+        name="training", walls=_room(-4.0, 4.0, -2.0, 2.0),
+        start=Region(-3.3, -2.7, -1.0, 1.0), start_yaw=(-np.pi / 4, np.pi / 4),
+        target=Region(2.7, 3.3, -1.2, 1.2),
+        moving_obstacle_x=0.0, moving_obstacle_y=(-1.5, 1.5),
+        moving_obstacle_half=(0.25, 0.4, 0.3)),
+    # A different, larger maze: a 10 m x 5 m room with two inner walls forcing an S-shaped path,
+    # the moving obstacle between them and static boxes placed at random each episode.
+    "benchmark": Layout(
+        name="benchmark",
+        walls=_room(-5.0, 5.0, -2.5, 2.5) + (Box2D(-1.8, 1.6, 0.05, 0.9),
+                                             Box2D(1.8, -1.6, 0.05, 0.9)),
+        start=Region(-4.3, -3.7, -1.5, 1.5), start_yaw=(-np.pi / 4, np.pi / 4),
+        target=Region(3.7, 4.3, -1.5, 1.5),
+        moving_obstacle_x=0.0, moving_obstacle_y=(-2.0, 2.0),
+        moving_obstacle_half=(0.25, 0.4, 0.3),
+        static_region=Region(-3.4, 3.4, -2.2, 2.2), n_static=2, max_static=4),
+}
+
+
+def get_layout(name: str, n_static: int | None = None) -> Layout:
+    """A layout by name (optionally with another number of static obstacles)."""
+    if name not in LAYOUTS:
+        raise ConfigError(f"unknown layout {name!r}; allowed: {sorted(LAYOUTS)}")
+    layout = LAYOUTS[name]
+    return layout if n_static is None else layout.with_static(n_static)

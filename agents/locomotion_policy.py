@@ -45,6 +45,7 @@ class _MeanPolicy(Policy):
 
     def __init__(self, gaussian_policy):
         self._gaussian = gaussian_policy
+        self._add_save_attr(_gaussian="mushroom")
 
     def draw_action(self, state: np.ndarray) -> np.ndarray:
         with torch.no_grad():
@@ -67,6 +68,7 @@ class LocomotionPolicy(Agent):
     def __init__(self, ppo_agent: Agent, env_config: LocomotionEnvConfig):
         super().__init__(ppo_agent.mdp_info, _MeanPolicy(ppo_agent.policy))
         self.env_config = env_config
+        self._add_save_attr(env_config="pickle")
         for pre in ppo_agent.preprocessors:
             if hasattr(pre, "learning"):
                 pre.learning = False

@@ -189,7 +189,8 @@ class Go1Navigation(Go1Locomotion):
             "reached": reached, "hit_obstacle": state.hit_obstacle, "hit_wall": state.hit_wall,
             "fell": fell, "timeout": timeout, "distance": distance,
             "success": self.reached_ever & ~self.collided_ever & ~fell,
-            "position": state.position, "obstacle_y": self.obstacle_y.copy()}
+            "position": state.position, "obstacle_y": self.obstacle_y.copy(),
+            "qpos": self._qpos.copy()}
         return self._observe(), reward, absorbing, info
 
     # ------------------------------------------------------------------ observation

@@ -1,0 +1,93 @@
+"""An agent that decides every k control steps and learns from k-step transitions.
+
+The navigation policy and the adversary act at the navigation rate (default 10 Hz) while the
+environment steps at 50 Hz. :class:`DecimatedAgent` wraps a MushroomRL agent (SAC) that sees
+``state[obs_slice]``: it asks the inner agent for an action every ``k`` steps and repeats it in
+between; ``fit`` turns the 50 Hz transitions it is given into navigation-level transitions
+
+    (s_j, a_j, r_j + ... + r_{j+k-1}, s_{j+k}, absorbing, last)
+
+(rewards summed over the block; the inner agent's own gamma discounts per decision, so discounting
+is consistent), cutting a block short where an episode ends, and hands them to the inner agent.
+The held action is part of the action this agent returns (``action_slot``), so the block's action
+is read from the dataset that the Core passes, not from hidden state.
+"""
+from __future__ import annotations
+
+import numpy as np
+from mushroom_rl.core import Agent
+from mushroom_rl.policy import Policy
+
+
+class _HeldActionPolicy(Policy):
+    """Placeholder policy: a decimated agent's action comes from its inner agent."""
+
+    def __init__(self):
+        self._add_save_attr()
+
+    def draw_action(self, state):
+        raise RuntimeError("DecimatedAgent draws through its inner agent")
+
+
+class DecimatedAgent(Agent):
+    """Acts with ``inner`` on ``state[obs_slice]`` every ``k`` steps; learns at that rate."""
+
+    def __init__(self, mdp_info, inner: Agent, k: int, obs_slice: slice):
+        if k < 1:
+            raise ValueError(f"decimation k={k} must be >= 1")
+        super().__init__(mdp_info, _HeldActionPolicy())
+        self.inner = inner
+        self.k = int(k)
+        self.obs_slice = obs_slice
+        self._t = 0
+        self._held: np.ndarray | None = None
+        self._block: list | None = None
+        self._add_save_attr(inner="mushroom", k="primitive", obs_slice="pickle", _t="primitive",
+                            _held="numpy", _block="pickle")
+
+    # ------------------------------------------------------------------ acting
+    @property
+    def action_slot(self) -> slice:
+        """Where the held decision sits in the returned action."""
+        return slice(0, None)
+
+    def decide(self, state: np.ndarray) -> np.ndarray:
+        """The held decision for this step, asking the inner agent on block starts."""
+        if self._t % self.k == 0 or self._held is None:
+            self._held = np.asarray(self.inner.draw_action(state[self.obs_slice]), dtype=np.float64)
+        self._t += 1
+        return self._held
+
+    def draw_action(self, state: np.ndarray) -> np.ndarray:
+        return self.decide(state)
+
+    def episode_start(self) -> None:
+        self._t = 0
+        self._held = None
+        self._block = None
+        self.inner.episode_start()
+
+    # ------------------------------------------------------------------ learning
+    def aggregate(self, dataset) -> list[tuple]:
+        """Decision-level transitions of ``dataset`` (50 Hz samples of this agent, in order);
+        an unfinished block is kept for the next call."""
+        out = []
+        for state, action, reward, next_state, absorbing, last in dataset:
+            if self._block is None:
+                self._block = [state[self.obs_slice], np.asarray(action)[self.action_slot], 0.0, 0]
+            self._block[2] += float(reward)
+            self._block[3] += 1
+            if self._block[3] == self.k or absorbing or last:
+                s, a, r, _ = self._block
+                out.append((s, a, r, next_state[self.obs_slice], bool(absorbing), bool(last)))
+                self._block = None
+        return out
+
+    def fit(self, dataset, **info) -> None:
+        transitions = self.aggregate(dataset)
+        if transitions:
+            self.inner.fit(transitions)
+
+    def drop_partial_block(self) -> None:
+        """Forget an unfinished block (its samples will not be passed to fit)."""
+        self._block = None

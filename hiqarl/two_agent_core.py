@@ -1,0 +1,128 @@
+"""A MushroomRL ``Core`` for a protagonist and an adversary sharing one navigation environment.
+
+Each control step the core asks both agents for an action on the environment's observation (each
+agent reads its own block of it), sends ``[protagonist joint targets | adversary obstacle
+velocity]`` to the environment, and books one sample per agent: the protagonist gets the
+environment's reward, the adversary ``info["adversary_reward"]``. Agents named in ``learners`` are
+fitted every ``n_steps_per_fit`` control steps with the samples gathered since their last fit; the
+others' samples are dropped. Every finished episode's outcome and returns are recorded.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Iterable
+
+import numpy as np
+from mushroom_rl.core import Agent, Core
+
+from agents.hierarchical import JOINTS
+
+AGENTS = ("protagonist", "adversary")
+
+
+@dataclasses.dataclass
+class EpisodeRecord:
+    """Outcome of one episode."""
+
+    success: bool
+    reached: bool
+    collided: bool
+    fell: bool
+    timeout: bool
+    length: int
+    protagonist_return: float
+    adversary_return: float
+    protagonist_discounted_return: float
+    trajectory: dict[str, list] | None = None
+
+
+class TwoAgentCore(Core):
+    """Moves data between the two agents and the environment (see the module docstring)."""
+
+    def __init__(self, protagonist: Agent, adversary: Agent, mdp):
+        super().__init__(protagonist, mdp)
+        self.agents = {"protagonist": protagonist, "adversary": adversary}
+        self.episodes: list[EpisodeRecord] = []
+        self._last = True
+
+    def reset(self, initial_states=None) -> None:
+        for agent in self.agents.values():
+            agent.episode_start()
+        self._state = self.mdp.reset()
+        self._episode_steps = 0
+        self._returns = {"protagonist": 0.0, "adversary": 0.0, "discounted": 0.0}
+        self._flags = {"reached": False, "collided": False}
+        self._trajectory: dict[str, list] | None = None
+
+    def run(self, n_steps: int | None = None, n_episodes: int | None = None,
+            learners: Iterable[str] = (), n_steps_per_fit: int = 1,
+            record_trajectory: bool = False) -> list[EpisodeRecord]:
+        """Step for ``n_steps`` control steps or ``n_episodes`` whole episodes; fit ``learners``.
+
+        Returns the records of the episodes finished during the call.
+        """
+        learners = tuple(learners)
+        unknown = sorted(set(learners) - set(AGENTS))
+        if unknown:
+            raise ValueError(f"unknown learner(s) {unknown}; allowed: {list(AGENTS)}")
+        if (n_steps is None) == (n_episodes is None):
+            raise ValueError("pass exactly one of n_steps and n_episodes")
+        if n_episodes is not None:
+            self._last = True  # whole episodes start fresh
+        datasets: dict[str, list] = {name: [] for name in AGENTS}
+        finished: list[EpisodeRecord] = []
+        steps = since_fit = 0
+        while (n_steps is not None and steps < n_steps) or (
+                n_episodes is not None and len(finished) < n_episodes):
+            if self._last:
+                self.reset()
+                if record_trajectory:
+                    self._trajectory = {"position": [], "obstacle_y": [], "qpos": []}
+            samples, info = self._two_agent_step()
+            steps += 1
+            since_fit += 1
+            for name in learners:
+                datasets[name].append(samples[name])
+            if learners and since_fit >= n_steps_per_fit:
+                for name in learners:
+                    self.agents[name].fit(datasets[name])
+                    datasets[name] = []
+                since_fit = 0
+            if self._last:
+                finished.append(self._close_episode(info))
+        self.episodes.extend(finished)
+        return finished
+
+    def _two_agent_step(self) -> tuple[dict[str, tuple], dict[str, Any]]:
+        state = self._state
+        a_p = np.asarray(self.agents["protagonist"].draw_action(state))
+        a_a = np.asarray(self.agents["adversary"].draw_action(state))
+        env_action = np.concatenate([a_p[JOINTS], np.ravel(a_a)[:1]])
+        next_state, reward, absorbing, info = self.mdp.step(env_action)
+        r_adv = float(info["adversary_reward"])
+        gamma_step = self.mdp.info.gamma ** (self._episode_steps / getattr(self.mdp, "k", 1))
+        self._returns["protagonist"] += reward
+        self._returns["adversary"] += r_adv
+        self._returns["discounted"] += gamma_step * reward
+        self._episode_steps += 1
+        self._flags["reached"] |= bool(info["reached"])
+        self._flags["collided"] |= bool(info["hit_obstacle"] or info["hit_wall"])
+        if self._trajectory is not None:
+            self._trajectory["position"].append(np.asarray(info["position"]).tolist())
+            self._trajectory["obstacle_y"].append(float(info["obstacle_y"]))
+            self._trajectory["qpos"].append(np.asarray(info["qpos"]).tolist())
+        self._last = bool(absorbing) or self._episode_steps >= self.mdp.info.horizon
+        self._state = next_state
+        return ({"protagonist": (state, a_p, reward, next_state, absorbing, self._last),
+                 "adversary": (state, a_a, r_adv, next_state, absorbing, self._last)}, info)
+
+    def _close_episode(self, info: dict[str, Any]) -> EpisodeRecord:
+        fell = bool(info["fell"])
+        return EpisodeRecord(
+            success=bool(info["success"]), reached=self._flags["reached"],
+            collided=self._flags["collided"], fell=fell,
+            timeout=not (fell or self._flags["reached"] or self._flags["collided"]),
+            length=self._episode_steps, protagonist_return=self._returns["protagonist"],
+            adversary_return=self._returns["adversary"],
+            protagonist_discounted_return=self._returns["discounted"],
+            trajectory=self._trajectory)

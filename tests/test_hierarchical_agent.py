@@ -1,0 +1,141 @@
+"""Decimated agents: k-step aggregation against a hand-worked example; the hierarchical agent's
+commands; SAC learning for a few hundred steps in the two-agent core."""
+import numpy as np
+import pytest
+import torch
+from mushroom_rl.core import Agent, MDPInfo
+from mushroom_rl.policy import Policy
+from mushroom_rl.utils.spaces import Box
+
+from agents.decimated import DecimatedAgent
+from agents.hierarchical import NAV_ACTION, command_from_action
+from agents.locomotion_policy import LocomotionPolicy, export_policy
+from agents.navigation_agents import build_adversary, build_protagonist
+from agents.ppo import PPOConfig, build_ppo_agent
+from agents.sac import SACConfig
+from environments.locomotion import Go1Locomotion, obs_slice
+from environments.locomotion_config import CommandRange
+from environments.navigation import Go1Navigation
+from environments.navigation_config import NavigationEnvConfig
+from hiqarl.config import ConfigError, override
+from hiqarl.two_agent_core import TwoAgentCore
+
+
+class Recorder(Agent):
+    def __init__(self):
+        info = MDPInfo(Box(-1, 1, (1,)), Box(-1, 1, (1,)), 0.9, 10)
+
+        class P(Policy):
+            calls = 0
+
+            def draw_action(self, state):
+                P.calls += 1
+                return np.array([float(P.calls)])
+        super().__init__(info, P())
+        self.fitted = []
+
+    def fit(self, dataset, **info):
+        self.fitted.extend(dataset)
+
+
+def sample(t, reward, absorbing=False, last=False):
+    s = np.array([10.0 * t, -1.0]); ss = np.array([10.0 * (t + 1), -1.0])
+    return (s, np.array([100.0 + t]), reward, ss, absorbing, last)
+
+
+def test_k_step_aggregation_by_hand():
+    inner = Recorder()
+    agent = DecimatedAgent(inner.mdp_info, inner, k=3, obs_slice=slice(0, 1))
+    data = [sample(0, 1.0), sample(1, 2.0), sample(2, 3.0),             # full block
+            sample(3, 4.0), sample(4, 5.0, absorbing=True, last=True),  # cut by the episode end
+            sample(5, 6.0), sample(6, 7.0)]                             # unfinished: kept
+    agent.fit(data)
+    assert len(inner.fitted) == 2
+    s, a, r, ss, ab, last = inner.fitted[0]
+    assert s == [0.0] and a == [100.0] and r == 6.0 and ss == [30.0] and not ab and not last
+    s, a, r, ss, ab, last = inner.fitted[1]
+    assert s == [30.0] and a == [103.0] and r == 9.0 and ss == [50.0] and ab and last
+    agent.fit([sample(7, 8.0)])
+    s, a, r, ss, ab, last = inner.fitted[2]
+    assert s == [50.0] and a == [105.0] and r == 21.0 and ss == [80.0]
+
+
+def test_decisions_are_held_for_k_steps():
+    inner = Recorder()
+    agent = DecimatedAgent(inner.mdp_info, inner, k=3, obs_slice=slice(0, 1))
+    agent.episode_start()
+    actions = [float(agent.draw_action(np.zeros(2))[0]) for _ in range(7)]
+    assert actions == [1, 1, 1, 2, 2, 2, 3]
+    agent.episode_start()
+    assert float(agent.draw_action(np.zeros(2))[0]) == 4  # a new episode decides at once
+
+
+def test_command_mapping():
+    c = CommandRange()
+    assert command_from_action([-1, 0, 1], c) == pytest.approx([-0.8, 0.0, 1.0])
+    assert command_from_action([0.5, -0.5, 2.0], c) == pytest.approx([0.4, -0.2, 1.0])
+
+
+@pytest.fixture(scope="module")
+def locomotion(tmp_path_factory):
+    path = tmp_path_factory.mktemp("loco")
+    env = Go1Locomotion(n_envs=1)
+    export_policy(build_ppo_agent(env.info, PPOConfig()), env.cfg, path)
+    return LocomotionPolicy.load(path)
+
+
+def test_hierarchical_agent_puts_its_command_into_the_locomotion_observation(locomotion):
+    env = Go1Navigation(NavigationEnvConfig(), n_envs=1, seed=0)
+    agent = build_protagonist(env, locomotion, "random", seed=0)
+    agent.episode_start()
+    state = env.reset()
+    seen = []
+    original = locomotion.act
+    locomotion.act = lambda obs: (seen.append(obs.copy()), original(obs))[1]
+    try:
+        action = agent.draw_action(state)
+    finally:
+        locomotion.act = original
+    assert action.shape == (15,)
+    expected = command_from_action(action[NAV_ACTION], locomotion.env_config.commands)
+    assert seen[0][obs_slice("command")] == pytest.approx(expected)
+    others = np.ones(57, dtype=bool)
+    others[obs_slice("command")] = False
+    assert np.allclose(seen[0][others], state[env.loco_slice][others])
+
+
+def test_locomotion_policy_of_other_options_is_refused(locomotion):
+    env = Go1Navigation(override(NavigationEnvConfig(), {"locomotion.sim.kp": 50}), n_envs=1)
+    with pytest.raises(ConfigError, match="kp: policy 35.0 vs env 50.0"):
+        build_protagonist(env, locomotion)
+    wide = override(NavigationEnvConfig(), {"locomotion.commands.vx": "(-1.5, 1.5)"})
+    with pytest.raises(ConfigError, match="exceeds the range"):
+        build_protagonist(Go1Navigation(wide, n_envs=1), locomotion)
+
+
+def test_both_sacs_learn_a_few_hundred_steps(locomotion):
+    torch.manual_seed(0)
+    env = Go1Navigation(NavigationEnvConfig(), n_envs=1, seed=0)
+    small = SACConfig(batch_size=16, initial_replay_size=16, warmup_transitions=24, hidden=(32, 32))
+    protagonist = build_protagonist(env, locomotion, "sac", small)
+    adversary = build_adversary(env, "sac", small)
+    before = [protagonist.inner.policy.get_weights().copy(), adversary.inner.policy.get_weights().copy()]
+    core = TwoAgentCore(protagonist, adversary, env)
+    core.run(n_steps=400, learners=("protagonist", "adversary"), n_steps_per_fit=env.k)
+    for agent, w0 in zip((protagonist, adversary), before):
+        assert agent.inner._replay_memory.size == 400 // env.k
+        assert not np.allclose(agent.inner.policy.get_weights(), w0)
+    assert np.isfinite(protagonist.inner._log_alpha.item())
+
+
+def test_hierarchical_and_adversary_agents_save_and_load(locomotion, tmp_path):
+    from hiqarl.checkpoint import agent_from_bytes, agent_to_bytes
+    env = Go1Navigation(NavigationEnvConfig(), n_envs=1, seed=0)
+    small = SACConfig(hidden=(16,))
+    for agent in (build_protagonist(env, locomotion, "sac", small), build_adversary(env, "sac", small)):
+        loaded = agent_from_bytes(agent_to_bytes(agent))
+        assert type(loaded) is type(agent) and loaded.k == agent.k
+        assert np.array_equal(loaded.inner.policy.get_weights(), agent.inner.policy.get_weights())
+        state = env.reset()
+        loaded.episode_start()
+        assert loaded.draw_action(state).shape == agent.draw_action(state).shape

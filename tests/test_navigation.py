@@ -1,0 +1,150 @@
+"""The navigation world: layouts, placements, rewards, collisions, observations, bad input."""
+import math
+
+import numpy as np
+import pytest
+
+from environments.navigation import FRAME_DIM, Go1Navigation
+from environments.navigation_config import NavigationEnvConfig
+from environments.navigation_layouts import LAYOUTS, Box2D, get_layout
+from environments.navigation_rewards import NavState, adversary_reward, navigation_terms
+from hiqarl.config import ConfigError, override
+
+
+def test_layouts_build_and_differ():
+    for name in LAYOUTS:
+        env = Go1Navigation(NavigationEnvConfig(layout=name), n_envs=2, seed=0)
+        obs = env.reset_all()
+        assert obs.shape == (2, env.adv_slice.stop)
+        assert env.info.action_space.shape == (13,)
+        assert env._model.body("walls").id > 0
+    assert LAYOUTS["training"].walls != LAYOUTS["benchmark"].walls
+    assert LAYOUTS["benchmark"].n_static == 2 and LAYOUTS["training"].n_static == 0
+
+
+@pytest.mark.parametrize("n_static", [2, 4])
+def test_random_static_placements_never_overlap(n_static):
+    layout = get_layout("benchmark", n_static)
+    keep_out = [layout.start.box(), layout.target.box(), layout.moving_lane(), *layout.walls]
+    for seed in range(300):
+        boxes = layout.place_static(np.random.default_rng(seed))
+        assert len(boxes) == n_static
+        for i, box in enumerate(boxes):
+            assert not any(box.overlaps(other) for other in keep_out)
+            assert not any(box.overlaps(other) for other in boxes[i + 1:])
+
+
+def test_bad_input_is_refused():
+    with pytest.raises(ConfigError, match="unknown layout 'maze9'"):
+        override(NavigationEnvConfig(), {"layout": "maze9"})
+    with pytest.raises(ConfigError, match="can place 0..4 static obstacles, not n_static=7"):
+        override(NavigationEnvConfig(), {"layout": "benchmark", "n_static": 7})
+    with pytest.raises(ConfigError, match="nav_hz=7.0 must divide the control rate 50 Hz"):
+        override(NavigationEnvConfig(), {"nav_hz": 7})
+    with pytest.raises(ConfigError, match="can place 0..0"):
+        get_layout("training", 1)
+
+
+def test_navigation_and_adversary_rewards_by_hand():
+    cfg = NavigationEnvConfig()
+    s = NavState(position=np.array([[0.0, 0.0], [2.9, 0.0]]), yaw=np.array([0.3, 0.0]),
+                 velocity=np.array([[0.6, 0.8], [0.05, 0.0]]),
+                 target=np.array([[3.0, 4.0], [3.0, 0.0]]), obstacle_y=np.array([1.0, -0.5]),
+                 hit_obstacle=np.array([True, False]), hit_wall=np.array([True, False]))
+    t = navigation_terms(s, cfg, scale=0.2)
+    # env 0: unit vector to target (0.6, 0.8): progress 0.6*0.6 + 0.8*0.8 = 1.0
+    assert t["moving_to_target"] == pytest.approx([0.2 * 1.0, 0.2 * 0.05])
+    bearing = math.atan2(4.0, 3.0)
+    assert t["heading"][0] == pytest.approx(0.2 * 0.5 * math.exp(-abs(0.3 - bearing)))
+    assert t["heading"][1] == pytest.approx(0.2 * 0.5 * 1.0)
+    assert t["reach_target"] == pytest.approx([0.0, 0.2 * 10.0])  # env 1 is 0.1 m away
+    assert t["collision"] == pytest.approx([0.2 * (-10.0 - 5.0), 0.0])
+    # env 0 moves at 1 m/s: no stall; env 1 is at the target: no stall
+    assert t["stall"] == pytest.approx([0.0, 0.0])
+    s.position[1] = [1.0, 0.0]  # far from the target and slow: stall
+    assert navigation_terms(s, cfg)["stall"][1] == pytest.approx(-10.0)
+    assert adversary_reward(s, cfg) == pytest.approx([math.exp(-1.0), math.exp(-0.5)])
+
+
+def place_robot(env, x, y, yaw=0.0):
+    env._qpos[0, 0:2] = (x, y)
+    env._qpos[0, 3:7] = (math.cos(yaw / 2), 0, 0, math.sin(yaw / 2))
+    env._qvel[0] = 0.0
+    env.batch.forward()
+
+
+def test_obstacle_pushed_into_robot_is_a_contact_collision():
+    cfg = override(NavigationEnvConfig(), {"terminate_on_collision": "true", "obstacle_speed": 1.0})
+    env = Go1Navigation(cfg, n_envs=1, seed=0)
+    env.reset()
+    env.obstacle_y[0] = -1.0
+    place_robot(env, 0.0, 0.0)  # in the obstacle's lane, 1 m away
+    hits = []
+    for _ in range(60):  # the obstacle slides towards +y at 1 m/s
+        _, _, absorbing, info = env.step(np.concatenate([np.zeros(12), [1.0]]))
+        hits.append(info["hit_obstacle"])
+        if absorbing:
+            break
+    assert any(hits) and absorbing and not info["hit_wall"]
+    # the boxes' edges met between ~0.45 s and ~0.7 s: geometry, not a distance threshold
+    assert 20 <= len(hits) <= 40
+    assert not info["success"]
+
+
+def test_walking_into_a_wall_and_reaching_the_target():
+    env = Go1Navigation(NavigationEnvConfig(), n_envs=1, seed=0)
+    env.reset()
+    place_robot(env, 3.85, 0.0)  # trunk front 0.1 m from the right wall's inner face (x = 4)
+    hit_wall = False
+    for _ in range(30):
+        _, _, _, info = env.step(np.concatenate([np.zeros(12), [0.0]]))
+        place_robot(env, env._qpos[0, 0] + 0.01, 0.0)  # scripted push towards the wall
+        hit_wall |= bool(info["hit_wall"])
+    assert hit_wall
+    env.reset()
+    place_robot(env, *env.target[0])
+    _, reward, absorbing, info = env.step(np.concatenate([np.zeros(12), [0.0]]))
+    assert info["reached"] and info["success"] and not absorbing  # training: reaching goes on
+    assert info["nav_reach_target"] == pytest.approx(10.0 / env.k)
+
+
+def test_fall_ends_the_episode():
+    env = Go1Navigation(NavigationEnvConfig(), n_envs=1, seed=0)
+    env.reset()
+    env._qpos[0, 3:7] = (0.0, 1.0, 0.0, 0.0)
+    env.batch.forward()
+    _, _, absorbing, info = env.step(np.zeros(13))
+    assert absorbing and info["fell"] and not info["success"]
+
+
+def test_observation_history_shape_and_order():
+    cfg = override(NavigationEnvConfig(), {"history": 3, "nav_hz": 10})
+    env = Go1Navigation(cfg, n_envs=1, seed=0)
+    obs = env.reset()
+    k = env.k
+    assert k == 5 and env.nav_slice.stop - env.nav_slice.start == 3 * FRAME_DIM
+    frames = [obs[env.nav_slice][:FRAME_DIM]]
+    xs = []
+    for t in range(2 * k):
+        place_robot(env, -3.0 + 0.1 * (t + 1), 0.0)
+        obs, _, _, _ = env.step(np.zeros(13))
+        xs.append(env._qpos[0, 0])
+    nav = obs[env.nav_slice].reshape(3, FRAME_DIM)
+    # current frame first, then one and two navigation steps (k control steps) back
+    assert nav[0, 0] == pytest.approx(xs[-1], abs=0.02)
+    assert nav[1, 0] == pytest.approx(xs[-1 - k], abs=0.02)
+    assert nav[2, 0] == pytest.approx(frames[0][0], abs=0.02)
+    assert np.allclose(nav[:, 2] ** 2 + nav[:, 3] ** 2, 1.0)  # cos, sin of yaw
+
+
+def test_nearest_obstacle_vector_by_hand():
+    env = Go1Navigation(NavigationEnvConfig(layout="benchmark"), n_envs=1, seed=0)
+    env.reset()
+    env.obstacle_y[0] = 0.0
+    env.static_xy[0] = [[2.0, 1.0], [-2.0, -1.0]]
+    # moving box at x=0, half (0.25, 0.4): from (-1, 0.2) the closest point is (-0.25, 0.2)
+    vec = env.nearest_obstacle_vector(np.array([[-1.0, 0.2]]))
+    assert vec[0] == pytest.approx([0.75, 0.0])
+    # static box at (2, 1), half 0.25: from (2.5, 2) the closest point is (2.25, 1.25)
+    vec = env.nearest_obstacle_vector(np.array([[2.5, 2.0]]))
+    assert vec[0] == pytest.approx([-0.25, -0.75])

@@ -1,0 +1,98 @@
+"""The Gamma curriculum: KL against numerical integration, updates on hand-made buffers."""
+import numpy as np
+import pytest
+from scipy import integrate, stats
+
+from hiqarl.config import ConfigError
+from hiqarl.spdl import GammaCurriculum, SPDLConfig, gamma_kl, gamma_kl_grad, gamma_logpdf
+
+
+@pytest.mark.parametrize("p,q", [((50, 1000), (1, 1000)), ((2.0, 3.0), (5.0, 1.5)),
+                                 ((1.0, 1.0), (1.0, 1.0)), ((7.5, 20.0), (3.0, 4.0))])
+def test_gamma_kl_matches_numerical_integration(p, q):
+    fp = stats.gamma(p[0], scale=1 / p[1])
+    fq = stats.gamma(q[0], scale=1 / q[1])
+    lo, hi = fp.ppf(1e-12), fp.ppf(1 - 1e-12)
+    numeric, _ = integrate.quad(lambda x: fp.pdf(x) * (fp.logpdf(x) - fq.logpdf(x)), lo, hi,
+                                limit=500, points=[fp.mean()])
+    assert gamma_kl(*p, *q) == pytest.approx(numeric, rel=1e-6, abs=1e-9)
+
+
+def test_reference_sizing_and_logpdf():
+    assert gamma_kl(50, 1000, 1, 1000) == pytest.approx(46.6, abs=0.05)  # reference.md s.3
+    assert gamma_logpdf(0.3, 2.0, 3.0) == pytest.approx(stats.gamma(2.0, scale=1 / 3).logpdf(0.3))
+
+
+def test_kl_gradient_matches_finite_differences():
+    a, b, h = 4.0, 30.0, 1e-6
+    num = [(gamma_kl(a + h, b, 1, 1000) - gamma_kl(a - h, b, 1, 1000)) / (2 * h),
+           (gamma_kl(a, b + h, 1, 1000) - gamma_kl(a, b - h, 1, 1000)) / (2 * h)]
+    assert gamma_kl_grad(a, b, 1, 1000) == pytest.approx(num, rel=1e-5)
+
+
+def filled(cur: GammaCurriculum, J_of_alpha) -> GammaCurriculum:
+    for alpha in cur.sample(cur.cfg.buffer_size):
+        cur.add(alpha, J_of_alpha(alpha))
+    return cur
+
+
+@pytest.mark.parametrize("learn_rate", [True, False])
+def test_high_return_moves_towards_the_target_inside_the_trust_region(learn_rate):
+    cfg = SPDLConfig(xi=10.0, eps=0.5, learn_rate=learn_rate)
+    cur = filled(GammaCurriculum(cfg, seed=1), lambda a: 50.0)  # J well above xi everywhere
+    before = (cur.shape, cur.rate, cur.kl_to_target())
+    info = cur.update()
+    assert info["status"] in ("solved", "accepted feasible improvement")
+    assert cur.kl_to_target() < before[2]            # closer to Gamma(1, 1000)
+    assert gamma_kl(cur.shape, cur.rate, *before[:2]) <= 0.5 + 1e-6  # trust region
+    assert info["kl_step"] > 0.4                     # and it uses most of it
+    assert cur.mean < before[0] / before[1]          # towards rational: lower temperature
+    if not learn_rate:
+        assert cur.rate == before[1]
+
+
+def test_far_below_threshold_does_not_move():
+    cur = filled(GammaCurriculum(SPDLConfig(xi=100.0), seed=2), lambda a: -5.0)
+    before = (cur.shape, cur.rate)
+    info = cur.update()
+    assert (cur.shape, cur.rate) == before and "no update" in info["status"]
+    assert not cur.alphas  # the buffer is consumed
+
+
+def test_performance_constraint_limits_the_step():
+    # J falls as the temperature drops (a more rational adversary): the xi constraint binds
+    J = lambda a: 1000.0 * a  # noqa: E731  (mean J 50 at mean alpha 0.05)
+    free = filled(GammaCurriculum(SPDLConfig(xi=0.0), seed=3), J)
+    tight = filled(GammaCurriculum(SPDLConfig(xi=48.0), seed=3), J)
+    free.update()
+    tight.update()
+    assert tight.kl_to_target() > free.kl_to_target()
+    assert tight.mean > free.mean
+
+
+def test_lost_threshold_freezes_and_state_round_trip():
+    cur = filled(GammaCurriculum(SPDLConfig(xi=10.0), seed=4), lambda a: 50.0)
+    cur.update()
+    assert cur.threshold_reached
+    filled(cur, lambda a: 0.0)
+    before = (cur.shape, cur.rate)
+    cur.update()
+    assert (cur.shape, cur.rate) == before
+    other = GammaCurriculum(SPDLConfig(xi=10.0), seed=99)
+    other.load_state_dict(cur.state_dict())
+    assert (other.shape, other.rate, other.threshold_reached) == (cur.shape, cur.rate, True)
+    assert np.array_equal(other.sample(5), cur.sample(5))
+    with pytest.raises(ValueError, match="another SPDL config"):
+        GammaCurriculum(SPDLConfig(xi=11.0)).load_state_dict(cur.state_dict())
+
+
+def test_bad_input():
+    with pytest.raises(ConfigError, match="eps=0.0 must be > 0"):
+        SPDLConfig(eps=0.0).validate()
+    with pytest.raises(ConfigError, match="init_shape=-1.0 must be a positive number"):
+        SPDLConfig(init_shape=-1.0).validate()
+    with pytest.raises(ConfigError, match="xi=nan must be a finite number"):
+        SPDLConfig(xi=float("nan")).validate()
+    cur = GammaCurriculum(SPDLConfig())
+    with pytest.raises(ValueError, match="alpha=0.0 must be a positive number"):
+        cur.add(0.0, 1.0)

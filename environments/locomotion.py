@@ -59,8 +59,16 @@ def projected_gravity(quat: np.ndarray) -> np.ndarray:
     return -np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
 
 
+REWARD_TERM_NAMES = tuple(TERMS)
+"""Column order of ``info["reward_terms"]``: the weighted terms of Table 3."""
+
+
 class Go1Locomotion(Environment):
     """The Go1 velocity-tracking task of the paper's section 4.1 (Table 3 rewards)."""
+
+    TERM_COLUMNS = ("reward_terms", REWARD_TERM_NAMES, "reward_")
+    """The info key holding the per-term reward columns, their names, and the prefix of the
+    named values the single-environment ``step`` returns."""
 
     def __init__(self, config: LocomotionEnvConfig = LocomotionEnvConfig(), n_envs: int = 1,
                  seed: int = 0, n_threads: int | None = None):
@@ -129,7 +137,8 @@ class Go1Locomotion(Environment):
         self._require_single("step")
         obs, reward, absorbing, info = self.step_all(np.asarray(action)[None])
         info = {k: v[0] for k, v in info.items()}
-        info.update(zip(("reward_" + t for t in REWARD_TERM_NAMES), info.pop("reward_terms")))
+        key, names, prefix = self.TERM_COLUMNS
+        info.update(zip((prefix + t for t in names), info.pop(key)))  # one named value per term
         return obs[0], float(reward[0]), bool(absorbing[0]), info
 
     def render(self, record: bool = False):
@@ -293,10 +302,6 @@ class Go1Locomotion(Environment):
 
     def close(self) -> None:
         pass
-
-
-REWARD_TERM_NAMES = tuple(TERMS)
-"""Column order of ``info["reward_terms"]``: the weighted terms of Table 3."""
 
 
 def check_command_range(command: np.ndarray, trained: CommandRange) -> None:

@@ -47,8 +47,14 @@ PARKED_Z = -10.0
 """Height of unused static obstacles (out of reach)."""
 
 
+NAV_TERM_NAMES = tuple(NAV_TERMS)
+"""Column order of ``info["nav_terms"]``: the weighted terms of Table 4."""
+
+
 class Go1Navigation(Go1Locomotion):
     """Navigation with a moving adversarial obstacle; see the module docstring."""
+
+    TERM_COLUMNS = ("nav_terms", NAV_TERM_NAMES, "nav_")
 
     def __init__(self, config: NavigationEnvConfig = NavigationEnvConfig(), n_envs: int = 1,
                  seed: int = 0, n_threads: int | None = None):
@@ -243,16 +249,6 @@ class Go1Navigation(Go1Locomotion):
                               self.obstacle_v[:, None], self.target - obstacle], axis=1)
         return np.concatenate([loco, nav, adv], axis=1)
 
-    def step(self, action: np.ndarray):
-        self._require_single("step")
-        obs, reward, absorbing, info = self.step_all(np.asarray(action)[None])
-        info = {k: v[0] for k, v in info.items()}
-        info.update(zip(("nav_" + t for t in NAV_TERMS), info.pop("nav_terms")))
-        return obs[0], float(reward[0]), bool(absorbing[0]), info
-
-
-NAV_TERM_NAMES = tuple(NAV_TERMS)
-"""Column order of ``info["nav_terms"]``."""
 
 
 def _yaw(quat: np.ndarray) -> np.ndarray:

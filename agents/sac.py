@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from mushroom_rl.algorithms.actor_critic import SAC
@@ -46,8 +47,30 @@ class SACConfig:
         require(self.log_std_min < self.log_std_max, "log_std_min must be < log_std_max")
 
 
-def build_sac(mdp_info, cfg: SACConfig) -> SAC:
-    """MushroomRL SAC for ``mdp_info`` (its gamma is the per-decision discount)."""
+class TemperatureSAC(SAC):
+    """SAC whose entropy temperature is not learned but read, per sample, from the last entry of
+    the observation (Hi-QARL's adversary, reference.md section 2): each replay sample carries the
+    temperature of its episode, used in the actor loss and in the soft target."""
+
+    def _loss(self, state, action_new, log_prob):
+        q_0 = self._critic_approximator(state, action_new, output_tensor=True, idx=0)
+        q_1 = self._critic_approximator(state, action_new, output_tensor=True, idx=1)
+        alpha = torch.as_tensor(np.asarray(state)[:, -1], dtype=torch.float32)
+        return (alpha * log_prob - torch.min(q_0, q_1)).mean()
+
+    def _next_q(self, next_state, absorbing):
+        a, log_prob_next = self.policy.compute_action_and_log_prob(next_state)
+        q = self._target_critic_approximator.predict(next_state, a, prediction="min")
+        q = q - np.asarray(next_state)[:, -1] * log_prob_next
+        return q * (1 - absorbing)
+
+    def _update_alpha(self, log_prob):
+        pass  # the temperature comes with the samples
+
+
+def build_sac(mdp_info, cfg: SACConfig, per_sample_temperature: bool = False) -> SAC:
+    """MushroomRL SAC for ``mdp_info`` (its gamma is the per-decision discount); with
+    ``per_sample_temperature`` a :class:`TemperatureSAC` (the observation's last entry is alpha)."""
     cfg.validate()
     obs, act = mdp_info.observation_space.shape, mdp_info.action_space.shape
     actor = dict(network=MLP, input_shape=obs, output_shape=act, hidden=cfg.hidden,
@@ -56,7 +79,8 @@ def build_sac(mdp_info, cfg: SACConfig) -> SAC:
                   hidden=cfg.hidden, activation="relu", squeeze_output=True,
                   optimizer={"class": torch.optim.Adam, "params": {"lr": cfg.critic_lr}},
                   loss=F.mse_loss)
-    return SAC(mdp_info, actor_mu_params=dict(actor), actor_sigma_params=dict(actor),
+    cls = TemperatureSAC if per_sample_temperature else SAC
+    return cls(mdp_info, actor_mu_params=dict(actor), actor_sigma_params=dict(actor),
                actor_optimizer={"class": torch.optim.Adam, "params": {"lr": cfg.actor_lr}},
                critic_params=critic, batch_size=cfg.batch_size,
                initial_replay_size=cfg.initial_replay_size, max_replay_size=cfg.max_replay_size,

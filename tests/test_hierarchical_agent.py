@@ -139,3 +139,29 @@ def test_hierarchical_and_adversary_agents_save_and_load(locomotion, tmp_path):
         state = env.reset()
         loaded.episode_start()
         assert loaded.draw_action(state).shape == agent.draw_action(state).shape
+
+
+def test_temperature_sac_uses_each_samples_alpha():
+    from agents.sac import build_sac
+    torch.manual_seed(0)
+    info = MDPInfo(Box(-np.inf * np.ones(3), np.inf * np.ones(3)), Box(-np.ones(1), np.ones(1)), 0.9, 10)
+    sac = build_sac(info, SACConfig(hidden=(8,)), per_sample_temperature=True)
+    state = np.array([[0.1, 0.2, 0.5], [0.3, -0.1, 0.01]])  # last entry: the temperature
+    absorbing = np.array([0.0, 1.0])
+    torch.manual_seed(1)
+    q = sac._next_q(state, absorbing)
+    torch.manual_seed(1)
+    a, logp = sac.policy.compute_action_and_log_prob(state)
+    q_min = sac._target_critic_approximator.predict(state, a, prediction="min")
+    assert q == pytest.approx([q_min[0] - 0.5 * logp[0], 0.0], rel=1e-5)
+    torch.manual_seed(2)
+    loss = sac._loss(state, *sac.policy.compute_action_and_log_prob_t(state)).item()
+    torch.manual_seed(2)
+    a_t, logp_t = sac.policy.compute_action_and_log_prob_t(state)
+    q0 = sac._critic_approximator(state, a_t, output_tensor=True, idx=0)
+    q1 = sac._critic_approximator(state, a_t, output_tensor=True, idx=1)
+    manual = ((torch.tensor([0.5, 0.01]) * logp_t - torch.min(q0, q1)).mean()).item()
+    assert loss == pytest.approx(manual, rel=1e-5)
+    log_alpha = sac._log_alpha.item()
+    sac._update_alpha(logp_t.detach())
+    assert sac._log_alpha.item() == log_alpha  # nothing learned

@@ -2,7 +2,7 @@
 
 The navigation policy and the adversary act at the navigation rate (default 10 Hz) while the
 environment steps at 50 Hz. :class:`DecimatedAgent` wraps a MushroomRL agent (SAC) that sees
-``state[obs_slice]``: it asks the inner agent for an action every ``k`` steps and repeats it in
+``state[obs_slice]`` (a slice or an index array): it asks the inner agent for an action every ``k`` steps and repeats it in
 between; ``fit`` turns the 50 Hz transitions it is given into navigation-level transitions
 
     (s_j, a_j, r_j + ... + r_{j+k-1}, s_{j+k}, absorbing, last)
@@ -32,7 +32,7 @@ class _HeldActionPolicy(Policy):
 class DecimatedAgent(Agent):
     """Acts with ``inner`` on ``state[obs_slice]`` every ``k`` steps; learns at that rate."""
 
-    def __init__(self, mdp_info, inner: Agent, k: int, obs_slice: slice):
+    def __init__(self, mdp_info, inner: Agent, k: int, obs_slice: slice | np.ndarray):
         if k < 1:
             raise ValueError(f"decimation k={k} must be >= 1")
         super().__init__(mdp_info, _HeldActionPolicy())

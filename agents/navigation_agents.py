@@ -11,13 +11,20 @@ from agents.decimated import DecimatedAgent
 from agents.hierarchical import HierarchicalNavigationAgent
 from agents.locomotion_policy import LocomotionPolicy
 from agents.sac import SACConfig, build_sac
-from agents.uniform_random import UniformRandomAgent
+from agents.uniform_random import StillAgent, UniformRandomAgent
 from environments.navigation import Go1Navigation
 
 
-def decision_info(env: Go1Navigation, obs: slice, action_dim: int) -> MDPInfo:
+def observation_index(env: Go1Navigation, block: slice, with_temperature: bool) -> np.ndarray:
+    """Indices of an agent's block in the state the core passes; with the temperature, the
+    core appends alpha after the environment's observation and the agent reads it last."""
+    index = np.arange(block.start, block.stop)
+    return np.append(index, env.info.observation_space.shape[0]) if with_temperature else index
+
+
+def decision_info(env: Go1Navigation, obs: np.ndarray, action_dim: int) -> MDPInfo:
     """The decision-level MDP seen by a navigation-rate agent reading ``state[obs]``."""
-    dim = obs.stop - obs.start
+    dim = len(obs)
     return MDPInfo(Box(-np.inf * np.ones(dim), np.inf * np.ones(dim)),
                    Box(-np.ones(action_dim), np.ones(action_dim)), env.nav_cfg.gamma,
                    env.info.horizon // env.k, env.info.dt * env.k)
@@ -25,18 +32,33 @@ def decision_info(env: Go1Navigation, obs: slice, action_dim: int) -> MDPInfo:
 
 def build_protagonist(env: Go1Navigation, locomotion: LocomotionPolicy,
                       policy: Literal["sac", "random"] = "sac", sac: SACConfig = SACConfig(),
-                      seed: int = 0) -> HierarchicalNavigationAgent:
-    """The hierarchical navigation agent; checks the locomotion policy fits the environment."""
+                      seed: int = 0, with_temperature: bool = False
+                      ) -> HierarchicalNavigationAgent:
+    """The hierarchical navigation agent (ordinary SAC with learned temperature); checks that
+    the locomotion policy fits the environment. ``with_temperature``: the adversary's alpha,
+    appended by the core, is part of its observation (Hi-QARL)."""
     locomotion.check_compatible(env.cfg.sim, env.nav_cfg.commands)
-    info = decision_info(env, env.nav_slice, 3)
+    index = observation_index(env, env.nav_slice, with_temperature)
+    info = decision_info(env, index, 3)
     inner = build_sac(info, sac) if policy == "sac" else UniformRandomAgent(info, seed)
-    return HierarchicalNavigationAgent(env.info, inner, locomotion, env.k, env.nav_slice,
-                                       env.loco_slice)
+    return HierarchicalNavigationAgent(env.info, inner, locomotion, env.k, index, env.loco_slice)
 
 
-def build_adversary(env: Go1Navigation, policy: Literal["sac", "random"] = "sac",
+def build_adversary(env: Go1Navigation,
+                    policy: Literal["sac", "temperature_sac", "random", "still"] = "sac",
                     sac: SACConfig = SACConfig(), seed: int = 0) -> DecimatedAgent:
-    """The obstacle's agent: lateral velocity in [-1, 1] at the navigation rate."""
-    info = decision_info(env, env.adv_slice, 1)
-    inner = build_sac(info, sac) if policy == "sac" else UniformRandomAgent(info, seed)
-    return DecimatedAgent(env.info, inner, env.k, env.adv_slice)
+    """The obstacle's agent, lateral velocity in [-1, 1] at the navigation rate: ``sac``
+    (learned temperature, RARL), ``temperature_sac`` (alpha read from its observation, which
+    then ends with it: Hi-QARL), ``random`` (uniform velocities) or ``still`` (never moves)."""
+    index = observation_index(env, env.adv_slice, policy == "temperature_sac")
+    info = decision_info(env, index, 1)
+    if policy in ("sac", "temperature_sac"):
+        inner = build_sac(info, sac, per_sample_temperature=policy == "temperature_sac")
+    elif policy == "random":
+        inner = UniformRandomAgent(info, seed)
+    elif policy == "still":
+        inner = StillAgent(info)
+    else:
+        raise ValueError(f"unknown adversary policy {policy!r}; allowed: sac, temperature_sac, "
+                         "random, still")
+    return DecimatedAgent(env.info, inner, env.k, index)

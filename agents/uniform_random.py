@@ -1,4 +1,5 @@
-"""An agent that draws actions uniformly from its action box (random policies, Random baseline)."""
+"""Agents that learn nothing: uniform actions (random policies, the Random baseline) and the
+zero action (the Static baseline's obstacle)."""
 from __future__ import annotations
 
 import numpy as np
@@ -27,6 +28,30 @@ class UniformRandomAgent(Agent):
     def __init__(self, mdp_info, seed: int = 0):
         super().__init__(mdp_info, UniformPolicy(mdp_info.action_space.low,
                                                  mdp_info.action_space.high, seed))
+
+    def fit(self, dataset, **info):
+        pass
+
+
+class ZeroPolicy(Policy):
+    """Always the zero action."""
+
+    def __init__(self, dim: int):
+        self.dim = int(dim)
+        self._add_save_attr(dim="primitive")
+
+    def draw_action(self, state):
+        return np.zeros(self.dim)
+
+    def reset(self):
+        pass
+
+
+class StillAgent(Agent):
+    """Always acts 0 (a static obstacle) and learns nothing."""
+
+    def __init__(self, mdp_info):
+        super().__init__(mdp_info, ZeroPolicy(mdp_info.action_space.shape[0]))
 
     def fit(self, dataset, **info):
         pass

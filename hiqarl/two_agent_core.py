@@ -33,6 +33,7 @@ class EpisodeRecord:
     protagonist_return: float
     adversary_return: float
     protagonist_discounted_return: float
+    temperature: float | None = None
     trajectory: dict[str, list] | None = None
 
 
@@ -43,12 +44,15 @@ class TwoAgentCore(Core):
         super().__init__(protagonist, mdp)
         self.agents = {"protagonist": protagonist, "adversary": adversary}
         self.episodes: list[EpisodeRecord] = []
+        self.temperature: float | None = None
+        """The adversary's temperature of the coming episodes; when set, it is appended to the
+        state both agents see (Hi-QARL) and recorded with each episode."""
         self._last = True
 
     def reset(self, initial_states=None) -> None:
         for agent in self.agents.values():
             agent.episode_start()
-        self._state = self.mdp.reset()
+        self._state = self._with_temperature(self.mdp.reset())
         self._episode_steps = 0
         self._returns = {"protagonist": 0.0, "adversary": 0.0, "discounted": 0.0}
         self._flags = {"reached": False, "collided": False}
@@ -99,6 +103,7 @@ class TwoAgentCore(Core):
         a_a = np.asarray(self.agents["adversary"].draw_action(state))
         env_action = np.concatenate([a_p[JOINTS], np.ravel(a_a)[:1]])
         next_state, reward, absorbing, info = self.mdp.step(env_action)
+        next_state = self._with_temperature(next_state)
         r_adv = float(info["adversary_reward"])
         gamma_step = self.mdp.info.gamma ** (self._episode_steps / getattr(self.mdp, "k", 1))
         self._returns["protagonist"] += reward
@@ -116,6 +121,9 @@ class TwoAgentCore(Core):
         return ({"protagonist": (state, a_p, reward, next_state, absorbing, self._last),
                  "adversary": (state, a_a, r_adv, next_state, absorbing, self._last)}, info)
 
+    def _with_temperature(self, state: np.ndarray) -> np.ndarray:
+        return state if self.temperature is None else np.append(state, self.temperature)
+
     def _close_episode(self, info: dict[str, Any]) -> EpisodeRecord:
         fell = bool(info["fell"])
         return EpisodeRecord(
@@ -125,4 +133,4 @@ class TwoAgentCore(Core):
             length=self._episode_steps, protagonist_return=self._returns["protagonist"],
             adversary_return=self._returns["adversary"],
             protagonist_discounted_return=self._returns["discounted"],
-            trajectory=self._trajectory)
+            temperature=self.temperature, trajectory=self._trajectory)

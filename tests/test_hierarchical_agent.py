@@ -165,3 +165,22 @@ def test_temperature_sac_uses_each_samples_alpha():
     log_alpha = sac._log_alpha.item()
     sac._update_alpha(logp_t.detach())
     assert sac._log_alpha.item() == log_alpha  # nothing learned
+
+
+def test_temperature_is_appended_for_both_agents(locomotion):
+    env = Go1Navigation(NavigationEnvConfig(), n_envs=1, seed=0)
+    small = SACConfig(hidden=(8,))
+    protagonist = build_protagonist(env, locomotion, "sac", small, with_temperature=True)
+    adversary = build_adversary(env, "temperature_sac", small)
+    core = TwoAgentCore(protagonist, adversary, env)
+    core.temperature = 0.037
+    seen = []
+    inner_draw = adversary.inner.draw_action
+    adversary.inner.draw_action = lambda s: (seen.append(s), inner_draw(s))[1]
+    record = core.run(n_steps=2 * env.k)
+    assert len(seen) == 2 and all(s[-1] == 0.037 for s in seen)
+    assert len(seen[0]) == 7  # 6 adversary entries + alpha
+    assert protagonist.inner.mdp_info.observation_space.shape == (3 * 11 + 1,)
+    still = build_adversary(env, "still")
+    still.episode_start()
+    assert still.draw_action(env.reset()) == pytest.approx([0.0])

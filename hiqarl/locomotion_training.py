@@ -8,10 +8,8 @@ resumes from its last checkpoint.
 """
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
-import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -24,9 +22,9 @@ from agents.locomotion_policy import export_policy
 from agents.ppo import PPOConfig, build_ppo_agent
 from environments.locomotion import REWARD_TERM_NAMES, Go1Locomotion
 from environments.locomotion_config import LocomotionEnvConfig
-from hiqarl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from hiqarl.config import ConfigError, from_dict, require, to_dict
-from hiqarl.run_folder import atomic_write_json, write_run_metadata
+from hiqarl.checkpoint import load_checkpoint, save_checkpoint
+from hiqarl.config import ConfigError, require, to_dict
+from hiqarl.run_folder import RunFolder, write_run_metadata
 from hiqarl.vector_core import VectorCore
 
 
@@ -97,35 +95,18 @@ class LocomotionTrainer:
     def __init__(self, cfg: LocomotionTrainConfig, run_dir: str | Path):
         cfg.validate()
         self.cfg = cfg
-        self.run_dir = Path(run_dir)
-        self.ckpt_path = self.run_dir / "checkpoint.pkl"
-        self.log_path = self.run_dir / "log.csv"
-        self.done_path = self.run_dir / "done.json"
-        self._check_existing_config()
-
-    # ------------------------------------------------------------------ run folder
-    def _check_existing_config(self) -> None:
-        saved = self.run_dir / "config.json"
-        if saved.exists():
-            import json
-            try:
-                old = from_dict(LocomotionTrainConfig, json.loads(saved.read_text()))
-            except (ConfigError, ValueError) as err:
-                raise CheckpointError(f"{saved} is not a locomotion config: {err}") from err
-            if old != self.cfg:
-                diff = _config_diff(to_dict(old), to_dict(self.cfg))
-                raise ConfigError(f"{self.run_dir} holds a run of another config ({diff}); "
-                                  "use another --run-dir or the same config")
+        self.run = RunFolder(run_dir, cfg, LOG_FIELDS)
+        self.run_dir = self.run.path
+        self.ckpt_path, self.log_path = self.run.checkpoint, self.run.log
 
     @property
     def finished(self) -> bool:
-        return self.done_path.exists()
+        return self.run.finished
 
     # ------------------------------------------------------------------ training
     def train(self, quiet: bool = False, command: list[str] | None = None) -> dict[str, Any]:
         if self.finished:
-            import json
-            return json.loads(self.done_path.read_text())
+            return self.run.summary()
         cfg = self.cfg
         torch.manual_seed(cfg.seed)
         np.random.seed(cfg.seed)
@@ -136,12 +117,12 @@ class LocomotionTrainer:
             agent = agents["ppo"]
             env._rng.bit_generator.state = state["env_rng"]
             iteration, env_steps, wall = state["iteration"], state["env_steps"], state["wall_s"]
-            self._truncate_log(iteration)
+            self.run.truncate_log(iteration)
         else:
             write_run_metadata(self.run_dir, to_dict(cfg), command)
             agent = build_ppo_agent(env.info, cfg.ppo)
             iteration, env_steps, wall = 0, 0, 0.0
-            self._truncate_log(0)
+            self.run.truncate_log(0)
         core = VectorCore(agent, env)
         fit_threads = cfg.fit_threads or torch.get_num_threads()
         last_ckpt = time.monotonic()
@@ -159,7 +140,7 @@ class LocomotionTrainer:
             dt = time.perf_counter() - t0
             wall += dt
             row = self._log_row(iteration, env_steps, wall, dt, env, agent, core, dataset, info)
-            self._append_log(row)
+            self.run.append_log(row)
             bar.update(1)
             bar.set_postfix(ret=f"{row['mean_return']:.2f}", fall=f"{row['fall_rate']:.2f}",
                             len=f"{row['mean_episode_length']:.0f}")
@@ -170,7 +151,7 @@ class LocomotionTrainer:
         self._checkpoint(agent, env, iteration, env_steps, wall)
         export_policy(agent, cfg.env, self.run_dir / "policy", train_log=self.log_path)
         summary = {"iterations": iteration, "env_steps": env_steps, "train_wall_s": wall}
-        atomic_write_json(self.done_path, summary)
+        self.run.mark_done(summary)
         return summary
 
     def _checkpoint(self, agent, env, iteration, env_steps, wall) -> None:
@@ -197,37 +178,3 @@ class LocomotionTrainer:
         for term, mean in zip(REWARD_TERM_NAMES, np.mean(info["reward_terms"], axis=0)):
             row["reward_" + term] = float(mean)
         return row
-
-    def _append_log(self, row: dict[str, Any]) -> None:
-        new = not self.log_path.exists()
-        with open(self.log_path, "a", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=LOG_FIELDS, extrasaction="ignore")
-            if new:
-                writer.writeheader()
-            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-
-    def _truncate_log(self, iteration: int) -> None:
-        """Drop log rows newer than the checkpoint being resumed (they will be redone)."""
-        if not self.log_path.exists():
-            return
-        with open(self.log_path, newline="") as fh:
-            rows = [r for r in csv.DictReader(fh) if int(r["iteration"]) <= iteration]
-        tmp = self.log_path.with_suffix(".csv.tmp")
-        with open(tmp, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=LOG_FIELDS)
-            writer.writeheader()
-            writer.writerows(rows)
-        shutil.move(tmp, self.log_path)
-
-
-def _config_diff(a: dict, b: dict, prefix: str = "") -> str:
-    out = []
-    for key in sorted(set(a) | set(b)):
-        va, vb = a.get(key), b.get(key)
-        if isinstance(va, dict) and isinstance(vb, dict):
-            sub = _config_diff(va, vb, prefix + key + ".")
-            if sub:
-                out.append(sub)
-        elif va != vb:
-            out.append(f"{prefix}{key}: {va!r} -> {vb!r}")
-    return ", ".join(out)

@@ -1,6 +1,7 @@
 """Run folders: atomic writes, the saved resolved config, git commit and package versions."""
 from __future__ import annotations
 
+import csv
 import json
 import os
 import platform
@@ -75,3 +76,79 @@ def write_run_metadata(folder: str | os.PathLike, config: dict[str, Any],
         "versions": package_versions(),
         "command": command if command is not None else sys.argv,
     })
+
+
+class RunFolder:
+    """One run folder: its config (a run of another config is refused), checkpoint, CSV log
+    (rows newer than the checkpoint being resumed are dropped) and ``done.json``."""
+
+    def __init__(self, path: str | os.PathLike, config: Any, log_fields: list[str]):
+        self.path = Path(path)
+        self.config = config
+        self.log_fields = list(log_fields)
+        self.checkpoint = self.path / "checkpoint.pkl"
+        self.log = self.path / "log.csv"
+        self.done = self.path / "done.json"
+        self._refuse_other_config()
+
+    def _refuse_other_config(self) -> None:
+        from hiqarl.checkpoint import CheckpointError
+        from hiqarl.config import ConfigError, from_dict, to_dict
+        saved = self.path / "config.json"
+        if not saved.exists():
+            return
+        cls = type(self.config)
+        try:
+            old = from_dict(cls, json.loads(saved.read_text()))
+        except (ConfigError, ValueError) as err:
+            raise CheckpointError(f"{saved} is not a {cls.__name__}: {err}") from err
+        if old != self.config:
+            diff = config_diff(to_dict(old), to_dict(self.config))
+            raise ConfigError(f"{self.path} holds a run of another config ({diff}); "
+                              "use another run folder or the same config")
+
+    @property
+    def finished(self) -> bool:
+        return self.done.exists()
+
+    def summary(self) -> dict[str, Any]:
+        return json.loads(self.done.read_text())
+
+    def mark_done(self, summary: dict[str, Any]) -> None:
+        atomic_write_json(self.done, summary)
+
+    def append_log(self, row: dict[str, Any]) -> None:
+        new = not self.log.exists()
+        with open(self.log, "a", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=self.log_fields, extrasaction="ignore")
+            if new:
+                writer.writeheader()
+            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+
+    def truncate_log(self, iteration: int) -> None:
+        """Drop log rows newer than ``iteration`` (the checkpoint being resumed redoes them)."""
+        if not self.log.exists():
+            return
+        with open(self.log, newline="") as fh:
+            rows = [r for r in csv.DictReader(fh) if int(r["iteration"]) <= iteration]
+
+        def write(tmp: str) -> None:
+            with open(tmp, "w", newline="") as fh:
+                writer = csv.DictWriter(fh, fieldnames=self.log_fields)
+                writer.writeheader()
+                writer.writerows(rows)
+        atomic_write(self.log, write)
+
+
+def config_diff(a: dict, b: dict, prefix: str = "") -> str:
+    """The dotted keys whose values differ between two config dicts, ``key: old -> new``."""
+    out = []
+    for key in sorted(set(a) | set(b)):
+        va, vb = a.get(key), b.get(key)
+        if isinstance(va, dict) and isinstance(vb, dict):
+            sub = config_diff(va, vb, prefix + key + ".")
+            if sub:
+                out.append(sub)
+        elif va != vb:
+            out.append(f"{prefix}{key}: {va!r} -> {vb!r}")
+    return ", ".join(out)

@@ -81,14 +81,14 @@ def test_resume_after_kill_and_finished_run_not_redone(tmp_path, monkeypatch):
     cfg = override(TINY, {"total_env_steps": 32 * 32 * 6, "checkpoint_minutes": 1e-6})
     trainer = LocomotionTrainer(cfg, tmp_path)
     calls = {"n": 0}
-    original = trainer._append_log
+    original = trainer.run.append_log
 
     def killed_after_three(row):
         original(row)
         calls["n"] += 1
         if calls["n"] == 3:
             raise KeyboardInterrupt  # the process dies after logging iteration 3
-    monkeypatch.setattr(trainer, "_append_log", killed_after_three)
+    monkeypatch.setattr(trainer.run, "append_log", killed_after_three)
     with pytest.raises(KeyboardInterrupt):
         trainer.train(quiet=True)
     _, state = load_checkpoint(tmp_path / "checkpoint.pkl", restore_rng=False)

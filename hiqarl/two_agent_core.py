@@ -34,6 +34,7 @@ class EpisodeRecord:
     adversary_return: float
     protagonist_discounted_return: float
     temperature: float | None = None
+    phase: str = ""
     trajectory: dict[str, list] | None = None
 
 

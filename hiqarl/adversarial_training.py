@@ -1,0 +1,272 @@
+"""Adversarial training of the navigation policy: Hi-QARL and the RARL, Static, Random baselines.
+
+One code path; the method only chooses the adversary and whether it learns (:data:`METHODS`).
+Per iteration (reference.md section 2): draw ``temperatures_per_iteration`` temperatures (Hi-QARL:
+from the SPDL Gamma curriculum; the others: none); the adversary learns one episode per
+temperature, then the protagonist learns one episode per temperature with the same ones; the
+learner fits every ``fit_every`` navigation steps (one SAC gradient step per fit), the idle
+agent's transitions are dropped. Hi-QARL then adds each episode's (alpha, J) pair to the
+curriculum, J being the protagonist's discounted return, and updates it once the buffer is full.
+The Static and Random baselines have no adversary phase: their obstacle does not learn.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from agents.locomotion_policy import LocomotionPolicy
+from agents.navigation_agents import build_adversary, build_protagonist
+from agents.sac import SACConfig
+from environments.navigation import Go1Navigation
+from environments.navigation_config import NavigationEnvConfig
+from hiqarl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from hiqarl.config import ConfigError, require, to_dict
+from hiqarl.run_folder import RunFolder, write_run_metadata
+from hiqarl.spdl import GammaCurriculum, SPDLConfig
+from hiqarl.two_agent_core import EpisodeRecord, TwoAgentCore
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodSpec:
+    """What distinguishes the four methods."""
+
+    adversary: Literal["temperature_sac", "sac", "still", "random"]
+    adversary_learns: bool
+    curriculum: bool
+
+
+METHODS: dict[str, MethodSpec] = {
+    "hiqarl": MethodSpec("temperature_sac", adversary_learns=True, curriculum=True),
+    "rarl": MethodSpec("sac", adversary_learns=True, curriculum=False),
+    "static": MethodSpec("still", adversary_learns=False, curriculum=False),
+    "random": MethodSpec("random", adversary_learns=False, curriculum=False),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class ScheduleConfig:
+    """The alternation of learners (QARL's, reference.md section 2)."""
+
+    temperatures_per_iteration: int = 5
+    """Temperatures drawn per iteration; one adversary and one protagonist episode each."""
+    fit_every: int = 3
+    """Navigation steps between fits of the learning agent (one gradient step per fit)."""
+
+    def validate(self) -> None:
+        require(self.temperatures_per_iteration >= 1, "temperatures_per_iteration must be >= 1")
+        require(self.fit_every >= 1, f"fit_every={self.fit_every} must be >= 1")
+
+
+XI_DEFAULT = 150.0
+"""The SPDL threshold on the protagonist's discounted return (gamma 0.99 per navigation step):
+walking to the target at ~0.8 m/s earns ~1.25 per navigation step (progress + heading), staying
+there ~10.5; an episode that reaches the target after ~14 s and stays scores ~150-200, one that
+reaches it after 7 s ~440, one that stalls about -860. xi = 150 lets the curriculum advance once
+the protagonist usually reaches the target within ~15 s."""
+
+
+@dataclasses.dataclass(frozen=True)
+class AdversarialTrainConfig:
+    """One adversarial navigation training run."""
+
+    method: Literal["hiqarl", "rarl", "static", "random"] = "hiqarl"
+    """hiqarl, rarl, static or random."""
+    env: NavigationEnvConfig = NavigationEnvConfig()
+    """The navigation task (training layout)."""
+    protagonist: SACConfig = SACConfig()
+    """The navigation SAC (Table 2)."""
+    adversary: SACConfig = SACConfig()
+    """The adversary SAC (Table 2)."""
+    spdl: SPDLConfig = SPDLConfig(xi=XI_DEFAULT)
+    """The temperature curriculum (Hi-QARL only)."""
+    schedule: ScheduleConfig = ScheduleConfig()
+    """Who learns when."""
+    iterations: int = 200
+    """Training iterations (QARL's 200)."""
+    seed: int = 0
+    """Seed of the environment, torch, numpy and the curriculum."""
+    locomotion_policy: str = "results/pretrained/locomotion"
+    """The frozen low-level policy folder (relative paths are from the repository root)."""
+    checkpoint_every: int = 1
+    """Iterations between checkpoints."""
+
+    def validate(self) -> None:
+        require(self.method in METHODS, f"unknown method {self.method!r}; allowed: {list(METHODS)}")
+        require(self.iterations >= 1, f"iterations={self.iterations} must be >= 1")
+        require(self.seed >= 0, f"seed={self.seed} must be a non-negative integer")
+        require(self.checkpoint_every >= 1, "checkpoint_every must be >= 1")
+
+    @property
+    def locomotion_path(self) -> Path:
+        path = Path(self.locomotion_policy)
+        return path if path.is_absolute() else ROOT / path
+
+
+LOG_FIELDS = ["iteration", "episodes", "env_steps", "wall_s", "success_rate",
+              "success_rate_protagonist_phase", "collision_rate", "fall_rate", "reach_rate",
+              "protagonist_return", "protagonist_discounted_return", "adversary_return",
+              "episode_length", "temperature_mean", "spdl_shape", "spdl_rate", "spdl_mean",
+              "spdl_kl_to_target", "spdl_status", "adversary_entropy", "protagonist_alpha",
+              "adversary_alpha", "protagonist_critic_loss", "protagonist_actor_loss",
+              "adversary_critic_loss", "adversary_actor_loss"]
+
+
+class AdversarialTrainer:
+    """Owns one run folder ``results/runs/<experiment>/<method>/seed-<n>/``."""
+
+    def __init__(self, cfg: AdversarialTrainConfig, run_dir: str | Path):
+        cfg.validate()
+        self.cfg = cfg
+        self.spec = METHODS[cfg.method]
+        self.run = RunFolder(run_dir, cfg, LOG_FIELDS)
+
+    @property
+    def finished(self) -> bool:
+        return self.run.finished
+
+    # ------------------------------------------------------------------ building
+    def _build(self):
+        cfg, spec = self.cfg, self.spec
+        env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
+        locomotion = LocomotionPolicy.load(cfg.locomotion_path)
+        protagonist = build_protagonist(env, locomotion, "sac", cfg.protagonist,
+                                        with_temperature=spec.curriculum)
+        adversary = build_adversary(env, spec.adversary, cfg.adversary, seed=cfg.seed + 1)
+        return env, protagonist, adversary
+
+    # ------------------------------------------------------------------ training
+    def train(self, quiet: bool = False, command: list[str] | None = None,
+              stop_after: int | None = None) -> dict[str, Any]:
+        """Train to ``cfg.iterations`` (or stop after ``stop_after`` more iterations, e.g. to
+        simulate a kill in tests); resumes from the checkpoint, skips a finished run."""
+        if self.finished:
+            return self.run.summary()
+        cfg = self.cfg
+        torch.manual_seed(cfg.seed)
+        np.random.seed(cfg.seed)
+        env, protagonist, adversary = self._build()
+        curriculum = GammaCurriculum(cfg.spdl, seed=cfg.seed)
+        iteration, env_steps, wall = 0, 0, 0.0
+        if self.run.checkpoint.exists():
+            agents, state = load_checkpoint(self.run.checkpoint)
+            if state.get("method") != cfg.method:
+                raise CheckpointError(f"{self.run.checkpoint} is a checkpoint of method "
+                                      f"{state.get('method')!r}, not {cfg.method!r}")
+            protagonist, adversary = agents["protagonist"], agents["adversary"]
+            env._rng.bit_generator.state = state["env_rng"]
+            curriculum.load_state_dict(state["curriculum"])
+            iteration, env_steps, wall = state["iteration"], state["env_steps"], state["wall_s"]
+            self.run.truncate_log(iteration)
+        else:
+            write_run_metadata(self.run.path, to_dict(cfg), command)
+            self.run.truncate_log(0)
+        core = TwoAgentCore(protagonist, adversary, env)
+        bar = tqdm(total=cfg.iterations, initial=iteration, disable=quiet, dynamic_ncols=True,
+                   desc=f"{cfg.method} seed {cfg.seed}")
+        done_now = 0
+        while iteration < cfg.iterations and (stop_after is None or done_now < stop_after):
+            start = time.perf_counter()
+            records, spdl_info = self._iteration(core, curriculum)
+            iteration += 1
+            done_now += 1
+            env_steps += sum(r.length for r in records)
+            wall += time.perf_counter() - start
+            row = self._log_row(iteration, env_steps, wall, records, spdl_info, core, curriculum)
+            self.run.append_log(row)
+            bar.update(1)
+            bar.set_postfix(success=f"{row['success_rate']:.2f}",
+                            alpha=f"{row['temperature_mean']:.3g}")
+            if iteration % cfg.checkpoint_every == 0 or iteration == cfg.iterations:
+                save_checkpoint(self.run.checkpoint, core.agents, {
+                    "method": cfg.method, "iteration": iteration, "env_steps": env_steps,
+                    "wall_s": wall, "env_rng": env._rng.bit_generator.state,
+                    "curriculum": curriculum.state_dict()})
+        bar.close()
+        summary = {"iterations": iteration, "env_steps": env_steps, "train_wall_s": wall}
+        if iteration >= cfg.iterations:
+            self.run.mark_done(summary)
+        return summary
+
+    def _iteration(self, core: TwoAgentCore, curriculum: GammaCurriculum
+                   ) -> tuple[list[EpisodeRecord], dict[str, Any]]:
+        cfg, spec = self.cfg, self.spec
+        n = cfg.schedule.temperatures_per_iteration
+        temperatures = curriculum.sample(n) if spec.curriculum else [None] * n
+        fit_steps = cfg.schedule.fit_every * core.mdp.k
+        records: list[EpisodeRecord] = []
+        phases = (["adversary"] if spec.adversary_learns else []) + ["protagonist"]
+        for learner in phases:
+            for alpha in temperatures:
+                core.temperature = None if alpha is None else float(alpha)
+                episode = core.run(n_episodes=1, learners=(learner,), n_steps_per_fit=fit_steps)
+                records.extend(dataclasses.replace(r, phase=learner) for r in episode)
+        spdl_info: dict[str, Any] = {}
+        if spec.curriculum:
+            for r in records:
+                curriculum.add(r.temperature, r.protagonist_discounted_return)
+            if curriculum.ready:
+                spdl_info = curriculum.update()
+        return records, spdl_info
+
+    # ------------------------------------------------------------------ log
+    def _log_row(self, iteration, env_steps, wall, records, spdl_info, core, curriculum):
+        def mean(values):
+            values = [v for v in values if v is not None]
+            return float(np.mean(values)) if values else math.nan
+        prot_phase = [r for r in records if r.phase == "protagonist"]
+        row: dict[str, Any] = {
+            "iteration": iteration, "episodes": len(records), "env_steps": env_steps,
+            "wall_s": round(wall, 2),
+            "success_rate": mean([r.success for r in records]),
+            "success_rate_protagonist_phase": mean([r.success for r in prot_phase]),
+            "collision_rate": mean([r.collided for r in records]),
+            "fall_rate": mean([r.fell for r in records]),
+            "reach_rate": mean([r.reached for r in records]),
+            "protagonist_return": mean([r.protagonist_return for r in records]),
+            "protagonist_discounted_return": mean([r.protagonist_discounted_return for r in records]),
+            "adversary_return": mean([r.adversary_return for r in records]),
+            "episode_length": mean([r.length for r in records]),
+            "temperature_mean": mean([r.temperature for r in records]),
+            "spdl_status": spdl_info.get("status", ""),
+        }
+        if self.spec.curriculum:
+            row.update({"spdl_shape": curriculum.shape, "spdl_rate": curriculum.rate,
+                        "spdl_mean": curriculum.mean, "spdl_kl_to_target": curriculum.kl_to_target()})
+        for name, agent in core.agents.items():
+            row.update({f"{name}_{k}": v for k, v in sac_diagnostics(agent.inner).items()})
+        if self.cfg.method == "random":
+            row["adversary_entropy"] = math.log(2.0)  # uniform on [-1, 1]
+        return row
+
+
+def sac_diagnostics(sac, batch: int = 256) -> dict[str, float]:
+    """Losses on a replay batch, the temperature, and the policy entropy estimated from the
+    log-probabilities of actions sampled on replay states; empty for agents that do not learn."""
+    memory = getattr(sac, "_replay_memory", None)
+    if memory is None or memory.size < 2:
+        return {}
+    with torch.no_grad():
+        s, a, r, ss, ab, _ = memory.get(min(batch, memory.size))
+        target = r + sac.mdp_info.gamma * sac._next_q(ss, ab)
+        q = np.stack([sac._critic_approximator.predict(s, a, idx=i) for i in range(2)])
+        action, log_prob = sac.policy.compute_action_and_log_prob_t(s)
+        actor = float(sac._loss(s, action, log_prob))
+    temperature = (float(np.mean(np.asarray(s)[:, -1])) if type(sac).__name__ == "TemperatureSAC"
+                   else float(sac._log_alpha.detach().exp()))
+    return {"critic_loss": float(np.mean((q - target[None]) ** 2)), "actor_loss": actor,
+            "entropy": float(-log_prob.mean()), "alpha": temperature}
+
+
+def check_method(method: str) -> str:
+    if method not in METHODS:
+        raise ConfigError(f"unknown method {method!r}; allowed: {list(METHODS)}")
+    return method

@@ -1,0 +1,115 @@
+"""The adversarial training loop: every method on a tiny run, alternation, resume equivalence."""
+import csv
+import pickle
+
+import numpy as np
+import pytest
+
+from agents.locomotion_policy import export_policy
+from agents.ppo import PPOConfig, build_ppo_agent
+from agents.sac import SACConfig
+from environments.locomotion import Go1Locomotion
+from hiqarl.adversarial_training import METHODS, AdversarialTrainConfig, AdversarialTrainer
+from hiqarl.checkpoint import CheckpointError, load_checkpoint
+from hiqarl.config import ConfigError, override
+from hiqarl.two_agent_core import TwoAgentCore
+
+
+@pytest.fixture(scope="module")
+def locomotion_dir(tmp_path_factory):
+    path = tmp_path_factory.mktemp("loco")
+    env = Go1Locomotion(n_envs=1)
+    export_policy(build_ppo_agent(env.info, PPOConfig()), env.cfg, path)
+    return str(path)
+
+
+def tiny(method, locomotion_dir, **extra):
+    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8,
+             "hidden": "(16,)"}
+    overrides = {"method": method, "locomotion_policy": locomotion_dir, "iterations": 3,
+                 "env.episode_s": 0.4, "schedule.temperatures_per_iteration": 2,
+                 "schedule.fit_every": 1, "spdl.buffer_size": 4, "spdl.xi": -1e6}
+    overrides.update({f"protagonist.{k}": v for k, v in small.items()})
+    overrides.update({f"adversary.{k}": v for k, v in small.items()})
+    overrides.update(extra)
+    return override(AdversarialTrainConfig(), overrides)
+
+
+def read_log(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.mark.parametrize("method", sorted(METHODS))
+def test_each_method_runs_a_tiny_iteration(method, locomotion_dir, tmp_path):
+    cfg = tiny(method, locomotion_dir, iterations=1)
+    summary = AdversarialTrainer(cfg, tmp_path).train(quiet=True)
+    rows = read_log(tmp_path / "log.csv")
+    assert summary["iterations"] == 1 and len(rows) == 1
+    phases = 2 if METHODS[method].adversary_learns else 1
+    assert int(rows[0]["episodes"]) == 2 * phases
+    assert 0.0 <= float(rows[0]["success_rate"]) <= 1.0
+    agents, state = load_checkpoint(tmp_path / "checkpoint.pkl", restore_rng=False)
+    adversary_memory = getattr(agents["adversary"].inner, "_replay_memory", None)
+    if METHODS[method].adversary_learns:
+        assert adversary_memory.size == 2 * 4  # 2 episodes x 4 navigation steps
+    assert agents["protagonist"].inner._replay_memory.size == 2 * 4
+    if method == "hiqarl":
+        assert float(rows[0]["temperature_mean"]) > 0 and rows[0]["spdl_shape"] != ""
+        assert rows[0]["adversary_alpha"] != "" and rows[0]["adversary_entropy"] != ""
+    else:
+        assert rows[0]["temperature_mean"] == "nan"
+
+
+def test_alternation_who_fits_when(locomotion_dir, tmp_path, monkeypatch):
+    cfg = tiny("rarl", locomotion_dir, iterations=1)
+    calls = []
+    original = TwoAgentCore.run
+
+    def spy(self, *args, **kwargs):
+        calls.append(tuple(kwargs["learners"]))
+        return original(self, *args, **kwargs)
+    monkeypatch.setattr(TwoAgentCore, "run", spy)
+    AdversarialTrainer(cfg, tmp_path).train(quiet=True)
+    assert calls == [("adversary",), ("adversary",), ("protagonist",), ("protagonist",)]
+
+
+def test_killed_and_resumed_run_ends_like_an_uninterrupted_one(locomotion_dir, tmp_path,
+                                                                monkeypatch):
+    cfg = tiny("hiqarl", locomotion_dir)
+    AdversarialTrainer(cfg, tmp_path / "straight").train(quiet=True)
+    AdversarialTrainer(cfg, tmp_path / "resumed").train(quiet=True, stop_after=2)  # "killed"
+    assert len(read_log(tmp_path / "resumed" / "log.csv")) == 2
+    iterations = []
+    original = AdversarialTrainer._iteration
+    monkeypatch.setattr(AdversarialTrainer, "_iteration",
+                        lambda self, *a: (iterations.append(1), original(self, *a))[1])
+    AdversarialTrainer(cfg, tmp_path / "resumed").train(quiet=True)
+    assert len(iterations) == 1  # resumed from the checkpoint of iteration 2, not redone
+    a_agents, a_state = load_checkpoint(tmp_path / "straight" / "checkpoint.pkl", restore_rng=False)
+    b_agents, b_state = load_checkpoint(tmp_path / "resumed" / "checkpoint.pkl", restore_rng=False)
+    for name in ("protagonist", "adversary"):
+        wa, wb = a_agents[name].inner.policy.get_weights(), b_agents[name].inner.policy.get_weights()
+        assert np.array_equal(wa, wb), name
+        critic = lambda agents: np.concatenate(  # noqa: E731
+            [m.get_weights() for m in agents[name].inner._critic_approximator.model])
+        assert np.array_equal(critic(a_agents), critic(b_agents)), name
+    assert a_state["curriculum"] == b_state["curriculum"]
+    assert a_state["env_rng"] == b_state["env_rng"]
+    drop_wall = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa
+    assert drop_wall(read_log(tmp_path / "straight" / "log.csv")) == \
+        drop_wall(read_log(tmp_path / "resumed" / "log.csv"))
+    assert a_state["curriculum"]["n_updates"] >= 1
+
+
+def test_bad_input(locomotion_dir, tmp_path):
+    with pytest.raises(ConfigError, match="'hiqarl2'"):
+        override(AdversarialTrainConfig(), {"method": "hiqarl2"})
+    with pytest.raises(ConfigError, match="eps=-1.0 must be > 0"):
+        override(AdversarialTrainConfig(), {"spdl.eps": -1})
+    with pytest.raises(ConfigError, match="not a number"):
+        override(AdversarialTrainConfig(), {"spdl.xi": "high"})
+    cfg = tiny("rarl", locomotion_dir, iterations=1)
+    AdversarialTrainer(cfg, tmp_path).train(quiet=True)
+    with pytest.raises(ConfigError, match="method: 'rarl' -> 'hiqarl'"):
+        AdversarialTrainer(override(cfg, {"method": "hiqarl"}), tmp_path)

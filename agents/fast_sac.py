@@ -1,0 +1,216 @@
+"""A fast SAC: the algorithm of MushroomRL's ``SAC``, with fused networks and optional bf16.
+
+Same update as ``mushroom_rl.algorithms.actor_critic.SAC.fit`` (store the samples; once the
+replay holds ``initial_replay_size``: if it holds more than ``warmup_transitions``, one actor step
+on ``alpha * log pi - min(Q0, Q1)`` and one temperature step; then one critic step towards
+``r + gamma * (min target Q(s', a') - alpha * log pi(a'|s'))`` and a Polyak update), made cheaper:
+
+* the twin critics are one batched network (weights ``(2, in, out)``, ``torch.baddbmm``) and the
+  sum of their two MSE losses is one backward pass; since the two critics share no parameters and
+  Adam acts element-wise, this equals MushroomRL's two separately fitted critics with their own
+  Adam optimisers;
+* the actor's mean and log-std networks are likewise one batched pair;
+* the replay memory is preallocated numpy arrays;
+* with ``bf16=True`` the hidden layers run under CPU bfloat16 autocast (fast on AMX CPUs), while
+  the critics' last layer, all weights, the Adam state and the Polyak update stay in fp32.
+
+With ``per_sample_temperature`` the temperature is not learned but read from the last entry of
+each sample's observation (Hi-QARL's adversary), as :class:`agents.sac.TemperatureSAC` does.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+from mushroom_rl.core import Agent
+from mushroom_rl.policy import Policy
+
+from agents.sac import SACConfig
+
+
+class BatchedMLP(nn.Module):
+    """``n`` independent ReLU MLPs evaluated as one: input (B, in) or (n, B, in) -> (n, B, out).
+
+    ``fp32_last``: the last layer runs outside autocast, in fp32.
+    """
+
+    def __init__(self, n: int, sizes: list[int], fp32_last: bool = False, last_gain: float = 1.0):
+        super().__init__()
+        self.n, self.fp32_last = n, fp32_last
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for a, b in zip(sizes[:-1], sizes[1:]):
+            w = torch.empty(n, a, b)
+            for i in range(n):  # nn.Linear's default initialisation, per member
+                nn.init.kaiming_uniform_(w[i].T, a=math.sqrt(5))
+            bound = 1 / math.sqrt(a)
+            self.weights.append(nn.Parameter(w))
+            self.biases.append(nn.Parameter(torch.empty(n, 1, b).uniform_(-bound, bound)))
+        with torch.no_grad():
+            self.weights[-1].mul_(last_gain)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.dim() == 2:
+            x = x.unsqueeze(0).expand(self.n, -1, -1)
+        last = len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            if i == last and self.fp32_last:
+                with torch.autocast("cpu", enabled=False):
+                    return torch.baddbmm(b, x.float(), w)
+            x = torch.baddbmm(b, x, w)
+            if i < last:
+                x = torch.relu(x)
+        return x
+
+
+class _FastSACPolicy(Policy):
+    """Tanh-squashed Gaussian over the batched actor (what ``draw_action`` uses)."""
+
+    def __init__(self, agent: "FastSAC"):
+        self._agent = agent
+        self._add_save_attr()  # rebuilt by FastSAC._post_load
+
+    def draw_action(self, state):
+        with torch.no_grad():
+            s = torch.as_tensor(np.atleast_2d(state), dtype=torch.float32)
+            a, _ = self._agent._act(s, log_prob=False)
+        out = a.numpy().astype(np.float64)
+        return out[0] if np.ndim(state) == 1 else out
+
+    def reset(self):
+        pass
+
+
+class FastSAC(Agent):
+    """See the module docstring; a MushroomRL ``Agent`` (``draw_action``, ``fit``, save/load)."""
+
+    def __init__(self, mdp_info, cfg: SACConfig = SACConfig(), bf16: bool = False,
+                 per_sample_temperature: bool = False, target_entropy: float | None = None):
+        cfg.validate()
+        obs_dim = mdp_info.observation_space.shape[0]
+        act_dim = mdp_info.action_space.shape[0]
+        hidden = list(cfg.hidden)
+        self.cfg, self.bf16, self.per_sample_temperature = cfg, bool(bf16), per_sample_temperature
+        self.actor = BatchedMLP(2, [obs_dim] + hidden + [act_dim])  # member 0: mean, 1: log-std
+        self.critic = BatchedMLP(2, [obs_dim + act_dim] + hidden + [1], fp32_last=True)
+        self.target_critic = BatchedMLP(2, [obs_dim + act_dim] + hidden + [1], fp32_last=True)
+        self.target_critic.load_state_dict(self.critic.state_dict())
+        self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
+        self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr)
+        self.log_alpha = torch.zeros((), requires_grad=True)
+        self.alpha_optim = torch.optim.Adam([self.log_alpha], lr=cfg.lr_alpha)
+        self.target_entropy = float(-act_dim if target_entropy is None else target_entropy)
+        low, high = mdp_info.action_space.low, mdp_info.action_space.high
+        self._scale = torch.as_tensor(0.5 * (high - low), dtype=torch.float32)
+        self._centre = torch.as_tensor(0.5 * (high + low), dtype=torch.float32)
+        self._dims = (obs_dim, act_dim)
+        self._allocate_replay()
+        self.last_losses: dict[str, float] = {}
+        super().__init__(mdp_info, _FastSACPolicy(self))
+        self._add_save_attr(cfg="pickle", _dims="primitive", bf16="primitive", per_sample_temperature="primitive",
+                            actor="torch", critic="torch", target_critic="torch",
+                            actor_optim="torch", critic_optim="torch", log_alpha="torch",
+                            alpha_optim="torch", target_entropy="primitive", _scale="torch",
+                            _centre="torch", replay_data="pickle!", last_losses="pickle")
+
+    @property
+    def replay_data(self) -> dict:
+        """The filled part of the replay memory (what a full save stores)."""
+        return {"arrays": {k: v[:self.replay_size].copy() for k, v in self.replay.items()},
+                "size": self.replay_size, "idx": self._replay_idx}
+
+    @replay_data.setter
+    def replay_data(self, data: dict | None) -> None:
+        """Loading: a fresh memory, filled with the saved part (None: saved without it)."""
+        self._allocate_replay()
+        if data is not None:
+            for k, v in data["arrays"].items():
+                self.replay[k][:len(v)] = v
+            self.replay_size, self._replay_idx = data["size"], data["idx"]
+
+    def _post_load(self):
+        self.policy = _FastSACPolicy(self)
+
+    def _allocate_replay(self) -> None:
+        n, (obs_dim, act_dim) = self.cfg.max_replay_size, self._dims
+        self.replay = {"s": np.zeros((n, obs_dim), np.float32), "a": np.zeros((n, act_dim), np.float32),
+                       "r": np.zeros(n, np.float32), "ss": np.zeros((n, obs_dim), np.float32),
+                       "ab": np.zeros(n, np.float32)}
+        self.replay_size, self._replay_idx = 0, 0
+
+    # ------------------------------------------------------------------ networks
+    def _autocast(self):
+        return (torch.autocast("cpu", dtype=torch.bfloat16) if self.bf16
+                else contextlib.nullcontext())
+
+    def _act(self, s: torch.Tensor, log_prob: bool = True):
+        with self._autocast():
+            out = self.actor(s)
+        mu, log_std = out[0].float(), out[1].float()
+        log_std = log_std.clamp(self.cfg.log_std_min, self.cfg.log_std_max)
+        dist = torch.distributions.Normal(mu, log_std.exp())
+        raw = dist.rsample()
+        a = torch.tanh(raw)
+        action = a * self._scale + self._centre
+        if not log_prob:
+            return action, None
+        logp = dist.log_prob(raw).sum(dim=1) - torch.log(1.0 - a.pow(2) + 1e-6).sum(dim=1)
+        return action, logp
+
+    def _q(self, net: BatchedMLP, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        with self._autocast():
+            return net(torch.cat([s, a], dim=1)).squeeze(-1)  # (2, B), fp32
+
+    def _alpha(self, s: torch.Tensor) -> torch.Tensor:
+        return s[:, -1] if self.per_sample_temperature else self.log_alpha.exp()
+
+    # ------------------------------------------------------------------ learning
+    def fit(self, dataset, **info):
+        self._store(dataset)
+        if self.replay_size < self.cfg.initial_replay_size:
+            return
+        idx = np.random.randint(self.replay_size, size=self.cfg.batch_size)
+        s, a, r, ss, ab = (torch.as_tensor(self.replay[k][idx]) for k in ("s", "a", "r", "ss", "ab"))
+        losses = {}
+        if self.replay_size > self.cfg.warmup_transitions:
+            a_new, logp = self._act(s)
+            q = self._q(self.critic, s, a_new).min(dim=0).values
+            actor_loss = (self._alpha(s).detach() * logp - q).mean()
+            self.actor_optim.zero_grad()
+            actor_loss.backward()
+            self.actor_optim.step()
+            losses["actor_loss"] = float(actor_loss.detach())
+            if not self.per_sample_temperature:
+                alpha_loss = -(self.log_alpha.exp() * (logp.detach() + self.target_entropy)).mean()
+                self.alpha_optim.zero_grad()
+                alpha_loss.backward()
+                self.alpha_optim.step()
+        with torch.no_grad():
+            a_next, logp_next = self._act(ss)
+            q_next = self._q(self.target_critic, ss, a_next).min(dim=0).values
+            q_next = (q_next - self._alpha(ss) * logp_next) * (1 - ab)
+            target = r + self.mdp_info.gamma * q_next
+        q = self._q(self.critic, s, a)
+        critic_loss = F.mse_loss(q[0], target) + F.mse_loss(q[1], target)  # one backward, two critics
+        self.critic_optim.zero_grad()
+        critic_loss.backward()
+        self.critic_optim.step()
+        with torch.no_grad():  # Polyak, fp32
+            tau = self.cfg.tau
+            for p, tp in zip(self.critic.parameters(), self.target_critic.parameters()):
+                tp.mul_(1 - tau).add_(p, alpha=tau)
+        losses["critic_loss"] = float(critic_loss.detach()) / 2
+        self.last_losses = losses
+
+    def _store(self, dataset) -> None:
+        n = self.cfg.max_replay_size
+        for s, a, r, ss, ab, _ in dataset:
+            i = self._replay_idx
+            self.replay["s"][i], self.replay["a"][i], self.replay["r"][i] = s, a, r
+            self.replay["ss"][i], self.replay["ab"][i] = ss, float(ab)
+            self._replay_idx = (i + 1) % n
+            self.replay_size = min(self.replay_size + 1, n)

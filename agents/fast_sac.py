@@ -11,15 +11,16 @@ on ``alpha * log pi - min(Q0, Q1)`` and one temperature step; then one critic st
   Adam optimisers;
 * the actor's mean and log-std networks are likewise one batched pair;
 * the replay memory is preallocated numpy arrays;
-* with ``bf16=True`` the hidden layers run under CPU bfloat16 autocast (fast on AMX CPUs), while
-  the critics' last layer, all weights, the Adam state and the Polyak update stay in fp32.
+* the actor step does not compute the critics' weight gradients (MushroomRL computes and
+  discards them);
+* with ``bf16=True`` the hidden layers run on bfloat16 copies of the weights (fast on AMX CPUs),
+  while the last layers, the master weights, the Adam state and the Polyak update stay in fp32.
 
 With ``per_sample_temperature`` the temperature is not learned but read from the last entry of
 each sample's observation (Hi-QARL's adversary), as :class:`agents.sac.TemperatureSAC` does.
 """
 from __future__ import annotations
 
-import contextlib
 import math
 
 import numpy as np
@@ -35,12 +36,15 @@ from agents.sac import SACConfig
 class BatchedMLP(nn.Module):
     """``n`` independent ReLU MLPs evaluated as one: input (B, in) or (n, B, in) -> (n, B, out).
 
-    ``fp32_last``: the last layer runs outside autocast, in fp32.
+    The parameters are fp32 masters. With :meth:`set_bf16`, the hidden layers run on bfloat16
+    copies of them (refreshed by :meth:`refresh` after every optimiser step; their gradients are
+    moved onto the fp32 masters by :meth:`sync_grads`), so the matrix products use the CPU's
+    bf16 units without a cast per call; the last layer always runs in fp32 on its master weights.
     """
 
-    def __init__(self, n: int, sizes: list[int], fp32_last: bool = False, last_gain: float = 1.0):
+    def __init__(self, n: int, sizes: list[int]):
         super().__init__()
-        self.n, self.fp32_last = n, fp32_last
+        self.n = n
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
         for a, b in zip(sizes[:-1], sizes[1:]):
@@ -50,21 +54,44 @@ class BatchedMLP(nn.Module):
             bound = 1 / math.sqrt(a)
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(torch.empty(n, 1, b).uniform_(-bound, bound)))
-        with torch.no_grad():
-            self.weights[-1].mul_(last_gain)
+        self.bf16 = False
+        self._shadow: list[tuple[torch.Tensor, torch.Tensor]] = []
+
+    def set_bf16(self, enabled: bool) -> None:
+        self.bf16 = bool(enabled)
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Re-copy the hidden layers' fp32 masters into their bf16 shadows."""
+        if self.bf16:
+            self._shadow = [(w.detach().to(torch.bfloat16).requires_grad_(),
+                             b.detach().to(torch.bfloat16).requires_grad_())
+                            for w, b in zip(self.weights[:-1], self.biases[:-1])]
+
+    def sync_grads(self) -> None:
+        """Move the shadows' gradients onto the fp32 masters (after a backward pass)."""
+        for (w, b), (ws, bs) in zip(zip(self.weights[:-1], self.biases[:-1]), self._shadow):
+            for master, shadow in ((w, ws), (b, bs)):
+                if shadow.grad is not None:
+                    master.grad = shadow.grad.float()
+                    shadow.grad = None
+
+    def requires_grad_(self, requires_grad: bool = True):
+        super().requires_grad_(requires_grad)
+        for ws, bs in self._shadow:
+            ws.requires_grad_(requires_grad)
+            bs.requires_grad_(requires_grad)
+        return self
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.dim() == 2:
             x = x.unsqueeze(0).expand(self.n, -1, -1)
-        last = len(self.weights) - 1
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-            if i == last and self.fp32_last:
-                with torch.autocast("cpu", enabled=False):
-                    return torch.baddbmm(b, x.float(), w)
-            x = torch.baddbmm(b, x, w)
-            if i < last:
-                x = torch.relu(x)
-        return x
+        hidden = self._shadow if self.bf16 else list(zip(self.weights[:-1], self.biases[:-1]))
+        if self.bf16:
+            x = x.to(torch.bfloat16)
+        for w, b in hidden:
+            x = torch.relu(torch.baddbmm(b, x, w))
+        return torch.baddbmm(self.biases[-1], x.float(), self.weights[-1])  # fp32 last layer
 
 
 class _FastSACPolicy(Policy):
@@ -96,9 +123,11 @@ class FastSAC(Agent):
         hidden = list(cfg.hidden)
         self.cfg, self.bf16, self.per_sample_temperature = cfg, bool(bf16), per_sample_temperature
         self.actor = BatchedMLP(2, [obs_dim] + hidden + [act_dim])  # member 0: mean, 1: log-std
-        self.critic = BatchedMLP(2, [obs_dim + act_dim] + hidden + [1], fp32_last=True)
-        self.target_critic = BatchedMLP(2, [obs_dim + act_dim] + hidden + [1], fp32_last=True)
+        self.critic = BatchedMLP(2, [obs_dim + act_dim] + hidden + [1])
+        self.target_critic = BatchedMLP(2, [obs_dim + act_dim] + hidden + [1])
         self.target_critic.load_state_dict(self.critic.state_dict())
+        self.target_critic.requires_grad_(False)
+        self._set_precision()
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
         self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr)
         self.log_alpha = torch.zeros((), requires_grad=True)
@@ -134,6 +163,11 @@ class FastSAC(Agent):
 
     def _post_load(self):
         self.policy = _FastSACPolicy(self)
+        self._set_precision()
+
+    def _set_precision(self) -> None:
+        for net in (self.actor, self.critic, self.target_critic):
+            net.set_bf16(self.bf16)
 
     def _allocate_replay(self) -> None:
         n, (obs_dim, act_dim) = self.cfg.max_replay_size, self._dims
@@ -143,14 +177,9 @@ class FastSAC(Agent):
         self.replay_size, self._replay_idx = 0, 0
 
     # ------------------------------------------------------------------ networks
-    def _autocast(self):
-        return (torch.autocast("cpu", dtype=torch.bfloat16) if self.bf16
-                else contextlib.nullcontext())
-
     def _act(self, s: torch.Tensor, log_prob: bool = True):
-        with self._autocast():
-            out = self.actor(s)
-        mu, log_std = out[0].float(), out[1].float()
+        out = self.actor(s)
+        mu, log_std = out[0], out[1]
         log_std = log_std.clamp(self.cfg.log_std_min, self.cfg.log_std_max)
         dist = torch.distributions.Normal(mu, log_std.exp())
         raw = dist.rsample()
@@ -161,9 +190,9 @@ class FastSAC(Agent):
         logp = dist.log_prob(raw).sum(dim=1) - torch.log(1.0 - a.pow(2) + 1e-6).sum(dim=1)
         return action, logp
 
-    def _q(self, net: BatchedMLP, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-        with self._autocast():
-            return net(torch.cat([s, a], dim=1)).squeeze(-1)  # (2, B), fp32
+    @staticmethod
+    def _q(net: BatchedMLP, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        return net(torch.cat([s, a], dim=1)).squeeze(-1)  # (2, B), fp32
 
     def _alpha(self, s: torch.Tensor) -> torch.Tensor:
         return s[:, -1] if self.per_sample_temperature else self.log_alpha.exp()
@@ -178,11 +207,15 @@ class FastSAC(Agent):
         losses = {}
         if self.replay_size > self.cfg.warmup_transitions:
             a_new, logp = self._act(s)
+            self.critic.requires_grad_(False)  # MushroomRL discards these gradients: skip them
             q = self._q(self.critic, s, a_new).min(dim=0).values
+            self.critic.requires_grad_(True)
             actor_loss = (self._alpha(s).detach() * logp - q).mean()
             self.actor_optim.zero_grad()
             actor_loss.backward()
+            self.actor.sync_grads()
             self.actor_optim.step()
+            self.actor.refresh()
             losses["actor_loss"] = float(actor_loss.detach())
             if not self.per_sample_temperature:
                 alpha_loss = -(self.log_alpha.exp() * (logp.detach() + self.target_entropy)).mean()
@@ -198,11 +231,14 @@ class FastSAC(Agent):
         critic_loss = F.mse_loss(q[0], target) + F.mse_loss(q[1], target)  # one backward, two critics
         self.critic_optim.zero_grad()
         critic_loss.backward()
+        self.critic.sync_grads()
         self.critic_optim.step()
-        with torch.no_grad():  # Polyak, fp32
+        self.critic.refresh()
+        with torch.no_grad():  # Polyak, fp32 masters
             tau = self.cfg.tau
             for p, tp in zip(self.critic.parameters(), self.target_critic.parameters()):
                 tp.mul_(1 - tau).add_(p, alpha=tau)
+        self.target_critic.refresh()
         losses["critic_loss"] = float(critic_loss.detach()) / 2
         self.last_losses = losses
 

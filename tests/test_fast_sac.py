@@ -13,7 +13,7 @@ from hiqarl.checkpoint import agent_from_bytes, agent_to_bytes
 
 def test_batched_critic_equals_two_separate_networks_and_their_gradients():
     torch.manual_seed(0)
-    fused = BatchedMLP(2, [5, 16, 16, 1], fp32_last=True)
+    fused = BatchedMLP(2, [5, 16, 16, 1])
     nets = [MLP((5,), (1,), hidden=(16, 16), activation="relu") for _ in range(2)]
     with torch.no_grad():
         for i, net in enumerate(nets):
@@ -31,6 +31,28 @@ def test_batched_critic_equals_two_separate_networks_and_their_gradients():
         torch.nn.functional.mse_loss(out, target).backward()  # each critic on its own
         assert torch.allclose(net.out.weight.grad, fused.weights[-1].grad[i].T, atol=1e-6)
         assert torch.allclose(net.body[0].weight.grad, fused.weights[0].grad[i].T, atol=1e-6)
+
+
+def test_bf16_shadows_carry_gradients_to_fp32_masters():
+    torch.manual_seed(0)
+    net = BatchedMLP(2, [5, 32, 1])
+    ref = BatchedMLP(2, [5, 32, 1])
+    ref.load_state_dict(net.state_dict())
+    net.set_bf16(True)
+    x = torch.randn(64, 5)
+    y_bf16, y_ref = net(x), ref(x)
+    assert y_bf16.dtype == torch.float32 and net._shadow[0][0].dtype == torch.bfloat16
+    assert torch.allclose(y_bf16, y_ref, atol=0.05)
+    y_bf16.sum().backward()
+    y_ref.sum().backward()
+    net.sync_grads()
+    for p, q in zip(net.parameters(), ref.parameters()):
+        assert p.dtype == torch.float32 and p.grad.dtype == torch.float32
+        assert (p.grad - q.grad).norm() / q.grad.norm() < 0.03  # bf16: ~3 significant digits
+    with torch.no_grad():
+        net.weights[0].add_(1.0)
+    net.refresh()
+    assert torch.allclose(net._shadow[0][0].float(), net.weights[0], atol=0.05)
 
 
 def bandit_info():

@@ -1,0 +1,60 @@
+"""Learning parity of FastSAC and stock MushroomRL SAC on MushroomRL's InvertedPendulum.
+
+    python launchers/compare_sac.py [--seeds 0 1 2] [--steps 8000] [--output FILE.json]
+
+Same hyper-parameters for both (Table 2 with a 500-step warm-up, 256x256 networks); the swing-up
+task with 200-step episodes; every ``--eval-every`` steps the undiscounted return of 3 episodes
+with the stochastic policy. Prints final returns per seed and their means.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+
+import numpy as np
+import torch
+from mushroom_rl.core import Core
+from mushroom_rl.environments import InvertedPendulum
+from mushroom_rl.utils.dataset import compute_J
+
+from agents.fast_sac import FastSAC
+from agents.sac import SACConfig, build_sac
+from hiqarl.run_folder import atomic_write_json
+
+
+def run(kind: str, seed: int, steps: int, eval_every: int) -> list[float]:
+    torch.manual_seed(seed)
+    np.random.seed(seed)
+    mdp = InvertedPendulum(horizon=200)
+    cfg = SACConfig(initial_replay_size=500, warmup_transitions=500, hidden=(256, 256))
+    agent = build_sac(mdp.info, cfg) if kind == "stock" else FastSAC(mdp.info, cfg)
+    core = Core(agent, mdp)
+    curve = []
+    for _ in range(steps // eval_every):
+        core.learn(n_steps=eval_every, n_steps_per_fit=1, quiet=True)
+        curve.append(float(np.mean(compute_J(core.evaluate(n_episodes=3, quiet=True), 1.0))))
+    return curve
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--steps", type=int, default=8000)
+    parser.add_argument("--eval-every", type=int, default=2000)
+    parser.add_argument("--output", default=None)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    results = {kind: {seed: run(kind, seed, args.steps, args.eval_every) for seed in args.seeds}
+               for kind in ("stock", "fast")}
+    for kind, curves in results.items():
+        finals = [c[-1] for c in curves.values()]
+        print(f"{kind:6s} final returns per seed {[round(f, 1) for f in finals]}, "
+              f"mean {statistics.mean(finals):.1f}; curves {curves}")
+    if args.output:
+        atomic_write_json(args.output, {k: {str(s): c for s, c in v.items()} for k, v in results.items()})
+
+
+if __name__ == "__main__":
+    main()

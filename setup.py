@@ -10,7 +10,7 @@ setup(
     ),
     python_requires=">=3.10",
     packages=find_packages(include=["hiqarl", "hiqarl.*", "environments", "environments.*",
-                                    "agents", "agents.*"]),
+                                    "agents", "agents.*", "launchers"]),
     install_requires=[
         # 1.10.2 hard-pins torch 2.5.1 and numpy 1.24.
         "mushroom-rl==1.10.1",
@@ -22,6 +22,7 @@ setup(
         "gymnasium>=0.29",
         "matplotlib>=3.7",
         "tqdm>=4.60",
+        "submitit>=1.5",
     ],
     extras_require={"test": ["pytest>=7"]},
 )

@@ -111,6 +111,28 @@ class AdversarialTrainConfig:
         return path if path.is_absolute() else ROOT / path
 
 
+def _small_sac(**kw) -> SACConfig:
+    return dataclasses.replace(SACConfig(), initial_replay_size=256, warmup_transitions=500, **kw)
+
+
+PRESETS: dict[str, AdversarialTrainConfig] = {
+    # Minutes per run on 2 cores (about 25 s per iteration): shows the whole pipeline and the
+    # first steps of learning, not the paper's numbers.
+    "quick": AdversarialTrainConfig(
+        iterations=8, env=dataclasses.replace(NavigationEnvConfig(), episode_s=12.0),
+        protagonist=_small_sac(), adversary=_small_sac(),
+        spdl=dataclasses.replace(SPDLConfig(xi=XI_DEFAULT), buffer_size=10)),
+    # The paper's settings as far as it gives them (Table 2 SAC; QARL's 200 iterations).
+    "paper": AdversarialTrainConfig(),
+}
+
+
+def preset(name: str) -> AdversarialTrainConfig:
+    if name not in PRESETS:
+        raise ConfigError(f"unknown config preset {name!r}; allowed: {sorted(PRESETS)}")
+    return PRESETS[name]
+
+
 LOG_FIELDS = ["iteration", "episodes", "env_steps", "wall_s", "success_rate",
               "success_rate_protagonist_phase", "collision_rate", "fall_rate", "reach_rate",
               "protagonist_return", "protagonist_discounted_return", "adversary_return",

@@ -42,8 +42,10 @@ class DecimatedAgent(Agent):
         self._t = 0
         self._held: np.ndarray | None = None
         self._block: list | None = None
+        self.deterministic = False
+        """Evaluation: act with the inner SAC policy's mean (tanh of the Gaussian mean)."""
         self._add_save_attr(inner="mushroom", k="primitive", obs_slice="pickle", _t="primitive",
-                            _held="numpy", _block="pickle")
+                            _held="numpy", _block="pickle", deterministic="primitive")
 
     # ------------------------------------------------------------------ acting
     @property
@@ -54,7 +56,10 @@ class DecimatedAgent(Agent):
     def decide(self, state: np.ndarray) -> np.ndarray:
         """The held decision for this step, asking the inner agent on block starts."""
         if self._t % self.k == 0 or self._held is None:
-            self._held = np.asarray(self.inner.draw_action(state[self.obs_slice]), dtype=np.float64)
+            obs = state[self.obs_slice]
+            action = (mean_action(self.inner, obs) if self.deterministic
+                      else self.inner.draw_action(obs))
+            self._held = np.asarray(action, dtype=np.float64)
         self._t += 1
         return self._held
 
@@ -91,3 +96,18 @@ class DecimatedAgent(Agent):
     def drop_partial_block(self) -> None:
         """Forget an unfinished block (its samples will not be passed to fit)."""
         self._block = None
+
+
+def mean_action(agent: Agent, state: np.ndarray) -> np.ndarray:
+    """The deterministic action of a SAC agent (MushroomRL's or FastSAC); other agents draw."""
+    import torch
+    if hasattr(agent, "actor") and hasattr(agent, "_scale"):  # FastSAC
+        with torch.no_grad():
+            mu = agent.actor(torch.as_tensor(np.atleast_2d(state), dtype=torch.float32))[0]
+            return (torch.tanh(mu) * agent._scale + agent._centre).numpy()[0]
+    policy = agent.policy
+    if hasattr(policy, "_mu_approximator"):  # MushroomRL SACPolicy
+        with torch.no_grad():
+            mu = policy._mu_approximator.predict(np.atleast_2d(state), output_tensor=True)
+            return (torch.tanh(mu) * policy._delta_a + policy._central_a).numpy()[0]
+    return agent.draw_action(state)

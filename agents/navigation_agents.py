@@ -11,6 +11,7 @@ from agents.decimated import DecimatedAgent
 from agents.hierarchical import HierarchicalNavigationAgent
 from agents.locomotion_policy import LocomotionPolicy
 from agents.sac import SACConfig, build_sac
+from agents.scripted_navigator import ScriptedNavigator
 from agents.uniform_random import StillAgent, UniformRandomAgent
 from environments.navigation import Go1Navigation
 
@@ -31,7 +32,8 @@ def decision_info(env: Go1Navigation, obs: np.ndarray, action_dim: int) -> MDPIn
 
 
 def build_protagonist(env: Go1Navigation, locomotion: LocomotionPolicy,
-                      policy: Literal["sac", "random"] = "sac", sac: SACConfig = SACConfig(),
+                      policy: Literal["sac", "random", "scripted"] = "sac",
+                      sac: SACConfig = SACConfig(),
                       seed: int = 0, with_temperature: bool = False
                       ) -> HierarchicalNavigationAgent:
     """The hierarchical navigation agent (ordinary SAC with learned temperature); checks that
@@ -40,7 +42,8 @@ def build_protagonist(env: Go1Navigation, locomotion: LocomotionPolicy,
     locomotion.check_compatible(env.cfg.sim, env.nav_cfg.commands)
     index = observation_index(env, env.nav_slice, with_temperature)
     info = decision_info(env, index, 3)
-    inner = build_sac(info, sac) if policy == "sac" else UniformRandomAgent(info, seed)
+    inner = {"sac": lambda: build_sac(info, sac), "random": lambda: UniformRandomAgent(info, seed),
+             "scripted": lambda: ScriptedNavigator(info)}[policy]()
     return HierarchicalNavigationAgent(env.info, inner, locomotion, env.k, index, env.loco_slice)
 
 

@@ -1,0 +1,59 @@
+"""Reading stored run folders results/runs/<experiment>/<method>/seed-<n>/ (table and plots)."""
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+METHOD_ORDER = ("static", "random", "rarl", "hiqarl")
+LABELS = {"static": "Static", "random": "Random", "rarl": "RARL", "hiqarl": "Hi-QARL (ours)"}
+
+
+class StoredRunsError(ValueError):
+    """A results folder that cannot be read as one experiment."""
+
+
+def run_folders(group: Path) -> dict[str, list[Path]]:
+    """Run folders per method (sorted by seed) of one experiment."""
+    if not group.is_dir():
+        raise StoredRunsError(f"{group} is not a results folder of an experiment")
+    out = {m: sorted((group / m).glob("seed-*"), key=lambda p: int(p.name.split("-")[1]))
+           for m in METHOD_ORDER if (group / m).is_dir()}
+    check_one_config(group, [r for runs in out.values() for r in runs])
+    return out
+
+
+def check_one_config(group: Path, runs: list[Path]) -> None:
+    """All runs of an experiment must share their config up to method and seed."""
+    reference, first = None, None
+    for run in runs:
+        path = run / "config.json"
+        if not path.exists():
+            continue
+        config = json.loads(path.read_text())
+        config.pop("method", None)
+        config.pop("seed", None)
+        if reference is None:
+            reference, first = config, run
+        elif config != reference:
+            raise StoredRunsError(f"{group} holds runs of different configs: {run} differs from "
+                                  f"{first} (beyond method and seed)")
+
+
+def read_log(run: Path) -> list[dict[str, float]]:
+    with open(run / "log.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return [{k: _number(v) for k, v in r.items()} for r in rows]
+
+
+def read_benchmark(run: Path) -> dict[str, Any] | None:
+    path = run / "benchmark.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return float("nan")

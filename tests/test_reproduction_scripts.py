@@ -1,0 +1,125 @@
+"""The reproduction scripts: train.py and sweep.py bad input and dry run, the benchmark's
+success computation, and the table and plot scripts on a small results folder built here."""
+import json
+import runpy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hiqarl.benchmark import success_rate
+from launchers import sweep, train
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def script(name):
+    return runpy.run_path(str(ROOT / "results" / name), run_name="as_module")
+
+
+def test_train_refuses_unknown_method_key_and_seed(tmp_path, capsys):
+    assert train.main(["--method", "qarl", "--runs-dir", str(tmp_path)]) == 2
+    assert "unknown method 'qarl'" in capsys.readouterr().err
+    assert train.main(["--method", "rarl", "--runs-dir", str(tmp_path), "spdl.temperature=1"]) == 2
+    assert "spdl.temperature" in capsys.readouterr().err
+    assert train.main(["--method", "rarl", "--seed", "1.5", "--runs-dir", str(tmp_path)]) == 2
+    assert "not a non-negative integer" in capsys.readouterr().err
+    assert train.main(["--method", "rarl", "--config", "huge", "--runs-dir", str(tmp_path)]) == 2
+    assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_sweep_dry_run_writes_a_valid_sbatch_array(tmp_path, capsys):
+    code = sweep.main(["--backend", "slurm", "--dry-run", "--methods", "hiqarl", "rarl", "static",
+                       "--seeds", "0", "1", "--runs-dir", str(tmp_path), "--partition", "cpu",
+                       "--time", "90", "--cpus", "2", "--mem", "6G"])
+    assert code == 0
+    folder = tmp_path / "quick" / "slurm"
+    text = (folder / "sweep.sbatch").read_text()
+    assert text.startswith("#!/bin/bash")
+    for line in ("#SBATCH --array=0-5%6", "#SBATCH --partition=cpu", "#SBATCH --time=90",
+                 "#SBATCH --cpus-per-task=2", "#SBATCH --mem=6G"):
+        assert line in text
+    assert "submitit.core._submit" in text
+    tasks = json.loads((folder / "tasks.json").read_text())
+    assert [t["array_index"] for t in tasks] == list(range(6))
+    assert tasks[3]["command"][1:7] == ["launchers/train.py", "--method", "rarl", "--seed", "1",
+                                        "--config"]
+    assert "submitted nothing" in capsys.readouterr().out
+
+
+def test_sweep_skips_finished_runs_and_refuses_bad_slurm_options(tmp_path, capsys):
+    done = tmp_path / "quick" / "rarl" / "seed-0"
+    done.mkdir(parents=True)
+    (done / "done.json").write_text("{}")
+    assert sweep.main(["--backend", "slurm", "--dry-run", "--methods", "rarl", "--seeds", "0", "1",
+                       "--runs-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "2 tasks, 1 finished, 1 to run" in out and "#SBATCH --array=0-0%1" in out
+    assert sweep.main(["--backend", "slurm", "--dry-run", "--runs-dir", str(tmp_path),
+                       "--slurm", "gpus_per_nod=1"]) == 2
+    assert "gpus_per_nod" in capsys.readouterr().err
+
+
+def test_success_needs_reach_without_collision_or_fall():
+    episodes = [{"success": True, "collided": False, "fell": False},
+                {"success": False, "collided": True, "fell": False},
+                {"success": True, "collided": True, "fell": False},   # inconsistent: not counted
+                {"success": False, "collided": False, "fell": False}]
+    assert success_rate(episodes) == 0.25
+    with pytest.raises(ValueError):
+        success_rate([])
+
+
+def make_results(root: Path, rates: dict[str, list[float]], iterations: int = 4) -> Path:
+    group = root / "exp"
+    for method, per_seed in rates.items():
+        for seed, rate in enumerate(per_seed):
+            run = group / method / f"seed-{seed}"
+            run.mkdir(parents=True)
+            (run / "config.json").write_text(json.dumps({"method": method, "seed": seed, "x": 1}))
+            (run / "benchmark.json").write_text(json.dumps({"success_rate": rate, "episodes": []}))
+            rows = ["iteration,success_rate,adversary_entropy,temperature_mean"]
+            rows += [f"{i},{0.1 * i + 0.01 * seed},{-0.5 * i},{0.05 / (i + 1)}"
+                     for i in range(1, iterations + 1)]
+            (run / "log.csv").write_text("\n".join(rows) + "\n")
+    return group
+
+
+def test_table_numbers_by_hand(tmp_path):
+    make_results(tmp_path, {"hiqarl": [0.2, 0.4, 0.6], "rarl": [0.1, 0.1, 0.1], "static": [0.0]})
+    main = script("make_table.py")["main"]
+    assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
+                 "--output-dir", str(tmp_path / "out")]) == 0
+    table = json.loads((tmp_path / "out" / "table.json").read_text())
+    assert table["hiqarl"]["mean"] == pytest.approx(0.4)
+    assert table["hiqarl"]["std"] == pytest.approx(0.2)  # sample std of 0.2, 0.4, 0.6
+    lo, hi = table["hiqarl"]["ci95"]
+    assert 0.2 <= lo < 0.4 < hi <= 0.6
+    assert table["rarl"]["ci95"] == pytest.approx([0.1, 0.1])
+    assert table["static"]["seeds"] == 1 and table["hiqarl"]["paper"] == [0.39, 0.09]
+    md = (tmp_path / "out" / "table.md").read_text()
+    assert "| Hi-QARL (ours) | 3 | 0.40 +- 0.20 |" in md
+    assert r"$0.40\pm0.20$" in (tmp_path / "out" / "table.tex").read_text()
+
+
+def test_table_refuses_runs_of_different_configs(tmp_path, capsys):
+    group = make_results(tmp_path, {"hiqarl": [0.2, 0.4]})
+    (group / "hiqarl" / "seed-1" / "config.json").write_text(
+        json.dumps({"method": "hiqarl", "seed": 1, "x": 2}))
+    main = script("make_table.py")["main"]
+    assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
+                 "--output-dir", str(tmp_path / "out")]) == 2
+    assert "different configs" in capsys.readouterr().err
+
+
+def test_plots_from_stored_logs(tmp_path):
+    make_results(tmp_path, {"hiqarl": [0.2, 0.4], "rarl": [0.1, 0.1]})
+    ns = script("make_plots.py")
+    assert ns["main"](["--experiment", "exp", "--runs-dir", str(tmp_path),
+                       "--output-dir", str(tmp_path / "fig")]) == 0
+    for name in ("online_success_rate", "adversary_entropy", "hiqarl_temperature"):
+        for ext in ("png", "pdf"):
+            assert (tmp_path / "fig" / f"{name}.{ext}").stat().st_size > 1000
+    x, values = ns["curves"](sorted((tmp_path / "exp" / "hiqarl").glob("seed-*")), "success_rate")
+    assert list(x) == [1, 2, 3, 4]
+    assert values.mean(axis=0) == pytest.approx([0.105, 0.205, 0.305, 0.405])

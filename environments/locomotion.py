@@ -81,7 +81,7 @@ class Go1Locomotion(Environment):
         self.ix = Go1Indices.of(self._model)
         rand = config.randomization
         self.batch = mujoco.batch.Batch(self._model, nsim=self.n_envs,
-                                        nthread=n_threads or default_threads())
+                                        nthread=n_threads or min(default_threads(), self.n_envs))
         self._qpos, self._qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
         self._ctrl, self._sensors = self.batch.bind("ctrl"), self.batch.bind("sensordata")
         self._actuator_force = self.batch.bind("actuator_force")

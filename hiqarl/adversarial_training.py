@@ -98,6 +98,9 @@ class AdversarialTrainConfig:
     """The frozen low-level policy folder (relative paths are from the repository root)."""
     checkpoint_every: int = 1
     """Iterations between checkpoints."""
+    torch_threads: int = 1
+    """Torch threads: the networks see one sample at a time (or a 256 batch), where more
+    threads only add overhead, and sweeps run one process per core."""
 
     def validate(self) -> None:
         require(self.method in METHODS, f"unknown method {self.method!r}; allowed: {list(METHODS)}")
@@ -116,10 +119,10 @@ def _small_sac(**kw) -> SACConfig:
 
 
 PRESETS: dict[str, AdversarialTrainConfig] = {
-    # Minutes per run on 2 cores (about 25 s per iteration): shows the whole pipeline and the
-    # first steps of learning, not the paper's numbers.
+    # Minutes per run on one core (~6 s per iteration): the whole pipeline and the first steps
+    # of learning, not the paper's numbers.
     "quick": AdversarialTrainConfig(
-        iterations=8, env=dataclasses.replace(NavigationEnvConfig(), episode_s=12.0),
+        iterations=30, env=dataclasses.replace(NavigationEnvConfig(), episode_s=12.0),
         protagonist=_small_sac(), adversary=_small_sac(),
         spdl=dataclasses.replace(SPDLConfig(xi=XI_DEFAULT), buffer_size=10)),
     # The paper's settings as far as it gives them (Table 2 SAC; QARL's 200 iterations).
@@ -173,6 +176,7 @@ class AdversarialTrainer:
         if self.finished:
             return self.run.summary()
         cfg = self.cfg
+        torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)
         np.random.seed(cfg.seed)
         env, protagonist, adversary = self._build()

@@ -50,6 +50,7 @@ def evaluate_protagonist(protagonist: Agent, adversary: Agent,
                          cfg: BenchmarkConfig = BenchmarkConfig()) -> list[dict[str, Any]]:
     """Each benchmark episode's outcome for one protagonist."""
     cfg.validate()
+    torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)

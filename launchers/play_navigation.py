@@ -68,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, CheckpointError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     torch.manual_seed(args.seed)
     core = TwoAgentCore(protagonist, adversary, env)
     record = core.run(n_episodes=1, record_trajectory=True)[0]

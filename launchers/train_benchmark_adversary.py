@@ -52,6 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, CheckpointError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     torch.manual_seed(args.seed)
     np.random.seed(args.seed)
     env_cfg = dataclasses.replace(BENCHMARK_ENV, terminate_on_collision=False,

@@ -33,6 +33,9 @@ from mushroom_rl.policy import Policy
 from agents.sac import SACConfig
 
 
+_HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
+
+
 class BatchedMLP(nn.Module):
     """``n`` independent ReLU MLPs evaluated as one: input (B, in) or (n, B, in) -> (n, B, out).
 
@@ -128,10 +131,11 @@ class FastSAC(Agent):
         self.target_critic.load_state_dict(self.critic.state_dict())
         self.target_critic.requires_grad_(False)
         self._set_precision()
-        self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
-        self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr)
+        adam = dict(fused=True)  # one kernel per optimiser step (same update as Adam)
+        self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, **adam)
+        self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, **adam)
         self.log_alpha = torch.zeros((), requires_grad=True)
-        self.alpha_optim = torch.optim.Adam([self.log_alpha], lr=cfg.lr_alpha)
+        self.alpha_optim = torch.optim.Adam([self.log_alpha], lr=cfg.lr_alpha, **adam)
         self.target_entropy = float(-act_dim if target_entropy is None else target_entropy)
         low, high = mdp_info.action_space.low, mdp_info.action_space.high
         self._scale = torch.as_tensor(0.5 * (high - low), dtype=torch.float32)
@@ -181,13 +185,15 @@ class FastSAC(Agent):
         out = self.actor(s)
         mu, log_std = out[0], out[1]
         log_std = log_std.clamp(self.cfg.log_std_min, self.cfg.log_std_max)
-        dist = torch.distributions.Normal(mu, log_std.exp())
-        raw = dist.rsample()
+        noise = torch.randn_like(mu)
+        raw = mu + log_std.exp() * noise  # reparametrised sample, as Normal.rsample
         a = torch.tanh(raw)
         action = a * self._scale + self._centre
         if not log_prob:
             return action, None
-        logp = dist.log_prob(raw).sum(dim=1) - torch.log(1.0 - a.pow(2) + 1e-6).sum(dim=1)
+        # Normal(mu, std).log_prob(raw) = -noise^2/2 - log std - log(2 pi)/2, then the tanh Jacobian
+        logp = (-0.5 * noise.pow(2) - log_std - _HALF_LOG_2PI).sum(dim=1) \
+            - torch.log(1.0 - a.pow(2) + 1e-6).sum(dim=1)
         return action, logp
 
     @staticmethod

@@ -24,7 +24,7 @@ from tqdm import tqdm
 from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_adversary, build_protagonist
 from agents.sac import SACConfig
-from environments.navigation import Go1Navigation
+from environments.navigation import NAV_TERM_NAMES, Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from hiqarl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from hiqarl.config import ConfigError, require, to_dict
@@ -142,7 +142,8 @@ LOG_FIELDS = ["iteration", "episodes", "env_steps", "wall_s", "success_rate",
               "episode_length", "temperature_mean", "spdl_shape", "spdl_rate", "spdl_mean",
               "spdl_kl_to_target", "spdl_status", "adversary_entropy", "protagonist_alpha",
               "adversary_alpha", "protagonist_critic_loss", "protagonist_actor_loss",
-              "adversary_critic_loss", "adversary_actor_loss"]
+              "adversary_critic_loss", "adversary_actor_loss"] + [
+    "reward_" + term for term in NAV_TERM_NAMES]
 
 
 class AdversarialTrainer:
@@ -271,6 +272,8 @@ class AdversarialTrainer:
             row.update({f"{name}_{k}": v for k, v in sac_diagnostics(agent.inner).items()})
         if self.cfg.method == "random":
             row["adversary_entropy"] = math.log(2.0)  # uniform on [-1, 1]
+        for term in NAV_TERM_NAMES:  # per-episode sums of each Table 4 term, averaged
+            row["reward_" + term] = mean([r.reward_terms.get(term) for r in records])
         return row
 
 

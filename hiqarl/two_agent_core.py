@@ -35,6 +35,8 @@ class EpisodeRecord:
     protagonist_discounted_return: float
     temperature: float | None = None
     phase: str = ""
+    reward_terms: dict[str, float] = dataclasses.field(default_factory=dict)
+    """The episode's sum of each named reward term of the protagonist (Table 4)."""
     trajectory: dict[str, list] | None = None
 
 
@@ -57,6 +59,7 @@ class TwoAgentCore(Core):
         self._episode_steps = 0
         self._returns = {"protagonist": 0.0, "adversary": 0.0, "discounted": 0.0}
         self._flags = {"reached": False, "collided": False}
+        self._terms = np.zeros(len(self.mdp.TERM_COLUMNS[1]))
         self._trajectory: dict[str, list] | None = None
 
     def run(self, n_steps: int | None = None, n_episodes: int | None = None,
@@ -110,6 +113,8 @@ class TwoAgentCore(Core):
         self._returns["protagonist"] += reward
         self._returns["adversary"] += r_adv
         self._returns["discounted"] += gamma_step * reward
+        key, names, prefix = self.mdp.TERM_COLUMNS
+        self._terms += [info[prefix + name] for name in names]
         self._episode_steps += 1
         self._flags["reached"] |= bool(info["reached"])
         self._flags["collided"] |= bool(info["hit_obstacle"] or info["hit_wall"])
@@ -134,4 +139,6 @@ class TwoAgentCore(Core):
             length=self._episode_steps, protagonist_return=self._returns["protagonist"],
             adversary_return=self._returns["adversary"],
             protagonist_discounted_return=self._returns["discounted"],
-            temperature=self.temperature, trajectory=self._trajectory)
+            temperature=self.temperature,
+            reward_terms=dict(zip(self.mdp.TERM_COLUMNS[1], self._terms.tolist())),
+            trajectory=self._trajectory)

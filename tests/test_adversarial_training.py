@@ -49,6 +49,9 @@ def test_each_method_runs_a_tiny_iteration(method, locomotion_dir, tmp_path):
     phases = 2 if METHODS[method].adversary_learns else 1
     assert int(rows[0]["episodes"]) == 2 * phases
     assert 0.0 <= float(rows[0]["success_rate"]) <= 1.0
+    terms = [float(rows[0]["reward_" + t]) for t in ("moving_to_target", "heading", "reach_target",
+                                                       "collision", "stall")]
+    assert sum(terms) == pytest.approx(float(rows[0]["protagonist_return"]), rel=1e-4, abs=1e-6)
     agents, state = load_checkpoint(tmp_path / "checkpoint.pkl", restore_rng=False)
     adversary_memory = getattr(agents["adversary"].inner, "_replay_memory", None)
     if METHODS[method].adversary_learns:

@@ -92,10 +92,15 @@ LOG_FIELDS = (["iteration", "env_steps", "wall_s", "steps_per_s", "episodes", "m
 class LocomotionTrainer:
     """Owns one run folder ``results/runs/locomotion/ppo/seed-<n>/``."""
 
-    def __init__(self, cfg: LocomotionTrainConfig, run_dir: str | Path):
+    def __init__(self, cfg: LocomotionTrainConfig, run_dir: str | Path, extend: bool = False):
         cfg.validate()
         self.cfg = cfg
-        self.run = RunFolder(run_dir, cfg, LOG_FIELDS)
+        self.run = RunFolder(run_dir, cfg, LOG_FIELDS, extendable=("total_env_steps",))
+        if self.run.needs_extension:
+            if not extend:
+                raise ConfigError(f"{self.run.path} holds a run with a smaller total_env_steps; "
+                                  "pass --extend to continue it to the new budget")
+            self.run.extend()
         self.run_dir = self.run.path
         self.ckpt_path, self.log_path = self.run.checkpoint, self.run.log
 

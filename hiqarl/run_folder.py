@@ -82,14 +82,38 @@ class RunFolder:
     """One run folder: its config (a run of another config is refused), checkpoint, CSV log
     (rows newer than the checkpoint being resumed are dropped) and ``done.json``."""
 
-    def __init__(self, path: str | os.PathLike, config: Any, log_fields: list[str]):
+    def __init__(self, path: str | os.PathLike, config: Any, log_fields: list[str],
+                 extendable: tuple[str, ...] = ()):
         self.path = Path(path)
         self.config = config
         self.log_fields = list(log_fields)
         self.checkpoint = self.path / "checkpoint.pkl"
         self.log = self.path / "log.csv"
         self.done = self.path / "done.json"
+        self.extendable = extendable
+        self.needs_extension = False
+        """The stored run has a smaller budget in an extendable key (see :meth:`extend`)."""
         self._refuse_other_config()
+
+    def extend(self, command: list[str] | None = None) -> None:
+        """Continue this run to a longer budget: only the ``extendable`` keys may differ from
+        the stored config, and only upwards; the stored config is replaced and the run is no
+        longer finished (it resumes from its last checkpoint)."""
+        from hiqarl.config import ConfigError, from_dict, to_dict
+        saved = self.path / "config.json"
+        old = to_dict(from_dict(type(self.config), json.loads(saved.read_text())))
+        new = to_dict(self.config)
+        for key in self.extendable:
+            if new[key] < old[key]:
+                raise ConfigError(f"extending {self.path}: {key}={new[key]} is below the stored "
+                                  f"{old[key]}")
+            old[key] = new[key]
+        if old != new:
+            raise ConfigError(f"extending {self.path} may only raise {list(self.extendable)}; "
+                              f"other keys differ: {config_diff(old, new)}")
+        atomic_write_json(saved, new)
+        if self.done.exists():
+            self.done.unlink()
 
     def _refuse_other_config(self) -> None:
         from hiqarl.checkpoint import CheckpointError
@@ -103,9 +127,15 @@ class RunFolder:
         except (ConfigError, ValueError) as err:
             raise CheckpointError(f"{saved} is not a {cls.__name__}: {err}") from err
         if old != self.config:
-            diff = config_diff(to_dict(old), to_dict(self.config))
-            raise ConfigError(f"{self.path} holds a run of another config ({diff}); "
-                              "use another run folder or the same config")
+            old_d, new_d = to_dict(old), to_dict(self.config)
+            if self.extendable and all(old_d[k] <= new_d[k] for k in self.extendable) and \
+                    {k: v for k, v in old_d.items() if k not in self.extendable} == \
+                    {k: v for k, v in new_d.items() if k not in self.extendable}:
+                self.needs_extension = True
+                return
+            raise ConfigError(f"{self.path} holds a run of another config "
+                              f"({config_diff(old_d, new_d)}); use another run folder or the "
+                              "same config")
 
     @property
     def finished(self) -> bool:

@@ -30,6 +30,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--export", type=Path, default=None,
                         help="copy the finished policy folder here (with the command)")
     parser.add_argument("--quiet", action="store_true")
+    parser.add_argument("--extend", action="store_true",
+                        help="continue a run (finished or not) to a larger total_env_steps")
     parser.add_argument("overrides", nargs="*", help="config overrides key=value, e.g. ppo.actor_lr=3e-4")
     args = parser.parse_args(argv)
     try:
@@ -37,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--seed {args.seed} must be a non-negative integer")
         cfg = override(preset(args.config), {**parse_overrides(args.overrides), "seed": args.seed})
         run_dir = args.run_dir or ROOT / "results" / "runs" / "locomotion" / "ppo" / f"seed-{args.seed}"
-        trainer = LocomotionTrainer(cfg, run_dir)
+        trainer = LocomotionTrainer(cfg, run_dir, extend=args.extend)
     except (ConfigError, CheckpointError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

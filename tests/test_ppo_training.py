@@ -146,3 +146,16 @@ def test_diagonal_policy_matches_mushroom_gaussian():
     draws = np.array([ours.draw_action(np.zeros((1, 5)))[0] for _ in range(4000)])
     mean = ours.mean_t(torch.zeros(1, 5)).detach().numpy()[0]
     assert np.allclose(draws.mean(0), mean, atol=0.05) and np.allclose(draws.std(0), 0.7, atol=0.05)
+
+
+def test_a_finished_run_can_be_extended_to_a_larger_budget(tmp_path):
+    short = override(TINY, {"total_env_steps": 32 * 32 * 2})
+    LocomotionTrainer(short, tmp_path).train(quiet=True)
+    longer = override(short, {"total_env_steps": 32 * 32 * 4})
+    with pytest.raises(ConfigError, match="--extend"):
+        LocomotionTrainer(longer, tmp_path)
+    with pytest.raises(ConfigError, match="ppo.actor_lr"):
+        LocomotionTrainer(override(longer, {"ppo.actor_lr": 1e-4}), tmp_path, extend=True)
+    summary = LocomotionTrainer(longer, tmp_path, extend=True).train(quiet=True)
+    assert summary["iterations"] == 4
+    assert [int(r["iteration"]) for r in read_log(tmp_path / "log.csv")] == [1, 2, 3, 4]

@@ -37,7 +37,7 @@ from environments.locomotion import Go1Locomotion
 from environments.navigation_config import NavigationEnvConfig
 from environments.navigation_layouts import Box2D, get_layout
 from environments.navigation_rewards import (NAV_TERMS, NavState, adversary_reward,
-                                             navigation_terms, wrap_angle)
+                                             navigation_terms)
 
 FRAME_DIM = 11
 ADV_OBS_DIM = 6

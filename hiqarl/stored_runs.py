@@ -57,3 +57,18 @@ def _number(text: str) -> float:
         return float(text)
     except (TypeError, ValueError):
         return float("nan")
+
+
+def experiment_arguments(doc: str, argv: list[str] | None) -> tuple[Path, str, Path]:
+    """The table and plot scripts' command line: the experiment's folder, its name and the
+    output folder (default results/<experiment>/)."""
+    import argparse
+    root = Path(__file__).resolve().parent.parent
+    parser = argparse.ArgumentParser(description=doc,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--experiment", default="quick")
+    parser.add_argument("--runs-dir", type=Path, default=root / "results" / "runs")
+    parser.add_argument("--output-dir", type=Path, default=None)
+    args = parser.parse_args(argv)
+    return (args.runs_dir / args.experiment, args.experiment,
+            args.output_dir or root / "results" / args.experiment)

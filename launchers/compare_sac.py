@@ -9,7 +9,6 @@ with the stochastic policy. Prints final returns per seed and their means.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 
 import numpy as np

@@ -12,7 +12,6 @@ import json
 import sys
 
 import mujoco
-import numpy as np
 from PIL import Image
 
 from environments.navigation import PARKED_Z, Go1Navigation

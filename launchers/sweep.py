@@ -14,7 +14,6 @@ one per array index) without submitting anything.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shlex
 import subprocess
@@ -25,7 +24,7 @@ from pathlib import Path
 from hiqarl.adversarial_training import METHODS
 from hiqarl.config import ConfigError, parse_overrides
 from hiqarl.run_folder import atomic_write_json, atomic_write_text
-from launchers.train import make_trainer, parse_seed, run_dir
+from launchers.train import make_trainer, parse_seed
 
 ROOT = Path(__file__).resolve().parent.parent
 

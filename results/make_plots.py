@@ -10,16 +10,14 @@ Reads stored results only (each run's ``log.csv``).
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from hiqarl.run_folder import atomic_write
-from hiqarl.stored_runs import LABELS, StoredRunsError, read_log, run_folders
+from hiqarl.stored_runs import experiment_arguments, LABELS, StoredRunsError, read_log, run_folders
 
-ROOT = Path(__file__).resolve().parent.parent
 FIGURES = {
     "success_rate": ("online_success_rate", "online success rate", ("rarl", "hiqarl"), False),
     "adversary_entropy": ("adversary_entropy", "adversary policy entropy", ("rarl", "hiqarl"), False),
@@ -74,16 +72,10 @@ def figure(group: Path, key: str, out_dir: Path) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--experiment", default="quick")
-    parser.add_argument("--runs-dir", type=Path, default=ROOT / "results" / "runs")
-    parser.add_argument("--output-dir", type=Path, default=None)
-    args = parser.parse_args(argv)
-    out = args.output_dir or ROOT / "results" / args.experiment
+    group, experiment, out = experiment_arguments(__doc__, argv)
     try:
         for key in FIGURES:
-            for path in figure(args.runs_dir / args.experiment, key, out):
+            for path in figure(group, key, out):
                 print(f"wrote {path}")
     except StoredRunsError as err:
         print(f"error: {err}", file=sys.stderr)

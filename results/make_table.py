@@ -9,16 +9,14 @@ mean (10,000 resamples of the seeds), the paper's numbers beside ours. Reads sto
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from hiqarl.run_folder import atomic_write_json, atomic_write_text
-from hiqarl.stored_runs import LABELS, METHOD_ORDER, StoredRunsError, read_benchmark, run_folders
+from hiqarl.stored_runs import experiment_arguments, LABELS, METHOD_ORDER, StoredRunsError, read_benchmark, run_folders
 
-ROOT = Path(__file__).resolve().parent.parent
 PAPER = {"static": (0.0, 0.0), "random": (0.0, 0.0), "rarl": (0.13, 0.01), "hiqarl": (0.39, 0.09)}
 """The paper's robustness over 10 seeds, mean and +- (printed with a '%' sign; read as fractions)."""
 
@@ -74,22 +72,16 @@ def latex(rows: dict[str, dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--experiment", default="quick")
-    parser.add_argument("--runs-dir", type=Path, default=ROOT / "results" / "runs")
-    parser.add_argument("--output-dir", type=Path, default=None)
-    args = parser.parse_args(argv)
-    out = args.output_dir or ROOT / "results" / args.experiment
+    group, experiment, out = experiment_arguments(__doc__, argv)
     try:
-        rows = summarise(args.runs_dir / args.experiment)
+        rows = summarise(group)
     except StoredRunsError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    atomic_write_text(out / "table.md", markdown(rows, args.experiment))
+    atomic_write_text(out / "table.md", markdown(rows, experiment))
     atomic_write_text(out / "table.tex", latex(rows))
     atomic_write_json(out / "table.json", rows)
-    print(markdown(rows, args.experiment))
+    print(markdown(rows, experiment))
     return 0
 
 

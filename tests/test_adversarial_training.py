@@ -1,16 +1,14 @@
 """The adversarial training loop: every method on a tiny run, alternation, resume equivalence."""
 import csv
-import pickle
 
 import numpy as np
 import pytest
 
 from agents.locomotion_policy import export_policy
 from agents.ppo import PPOConfig, build_ppo_agent
-from agents.sac import SACConfig
 from environments.locomotion import Go1Locomotion
 from hiqarl.adversarial_training import METHODS, AdversarialTrainConfig, AdversarialTrainer
-from hiqarl.checkpoint import CheckpointError, load_checkpoint
+from hiqarl.checkpoint import load_checkpoint
 from hiqarl.config import ConfigError, override
 from hiqarl.two_agent_core import TwoAgentCore
 

@@ -177,7 +177,7 @@ def test_temperature_is_appended_for_both_agents(locomotion):
     seen = []
     inner_draw = adversary.inner.draw_action
     adversary.inner.draw_action = lambda s: (seen.append(s), inner_draw(s))[1]
-    record = core.run(n_steps=2 * env.k)
+    core.run(n_steps=2 * env.k)
     assert len(seen) == 2 and all(s[-1] == 0.037 for s in seen)
     assert len(seen[0]) == 7  # 6 adversary entries + alpha
     assert protagonist.inner.mdp_info.observation_space.shape == (3 * 11 + 1,)

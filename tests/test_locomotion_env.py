@@ -1,13 +1,11 @@
 """The Go1 model, the locomotion environment's spaces, observation, determinism and bad input."""
-import dataclasses
 
-import mujoco
 import numpy as np
 import pytest
 
 from environments.go1_model import FEET, Go1ModelNotFound, Go1SimConfig, build_go1_model, go1_spec
 from environments.locomotion import OBS_DIM, Go1Locomotion, obs_slice, projected_gravity
-from environments.locomotion_config import CommandRange, LocomotionEnvConfig
+from environments.locomotion_config import LocomotionEnvConfig
 from hiqarl.config import ConfigError, override
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from environments.navigation import FRAME_DIM, Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
-from environments.navigation_layouts import LAYOUTS, Box2D, get_layout
+from environments.navigation_layouts import LAYOUTS, get_layout
 from environments.navigation_rewards import NavState, adversary_reward, navigation_terms
 from hiqarl.config import ConfigError, override
 

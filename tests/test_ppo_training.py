@@ -13,7 +13,7 @@ from environments.locomotion import Go1Locomotion
 from environments.locomotion_config import CommandRange
 from hiqarl.checkpoint import CheckpointError, load_checkpoint
 from hiqarl.config import ConfigError, override
-from hiqarl.locomotion_training import LocomotionTrainConfig, LocomotionTrainer, preset
+from hiqarl.locomotion_training import LocomotionTrainer, preset
 from launchers import train_locomotion
 
 TINY = override(preset("quick"), {"n_envs": 32, "steps_per_env": 32, "total_env_steps": 32 * 32 * 16})

@@ -1,4 +1,4 @@
-"""Learning parity of FastSAC and stock MushroomRL SAC on MushroomRL's InvertedPendulum.
+"""Learning parity of FastSAC (fp32 and bf16) and stock MushroomRL SAC on MushroomRL's InvertedPendulum.
 
     python launchers/compare_sac.py [--seeds 0 1 2] [--steps 8000] [--output FILE.json]
 
@@ -22,12 +22,16 @@ from agents.sac import SACConfig, build_sac
 from hiqarl.run_folder import atomic_write_json
 
 
+KINDS = ("stock", "fast", "fast+bf16")
+
+
 def run(kind: str, seed: int, steps: int, eval_every: int) -> list[float]:
     torch.manual_seed(seed)
     np.random.seed(seed)
     mdp = InvertedPendulum(horizon=200)
     cfg = SACConfig(initial_replay_size=500, warmup_transitions=500, hidden=(256, 256))
-    agent = build_sac(mdp.info, cfg) if kind == "stock" else FastSAC(mdp.info, cfg)
+    agent = build_sac(mdp.info, cfg) if kind == "stock" else FastSAC(mdp.info, cfg,
+                                                                    bf16=(kind == "fast+bf16"))
     core = Core(agent, mdp)
     curve = []
     for _ in range(steps // eval_every):
@@ -46,10 +50,10 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     results = {kind: {seed: run(kind, seed, args.steps, args.eval_every) for seed in args.seeds}
-               for kind in ("stock", "fast")}
+               for kind in KINDS}
     for kind, curves in results.items():
         finals = [c[-1] for c in curves.values()]
-        print(f"{kind:6s} final returns per seed {[round(f, 1) for f in finals]}, "
+        print(f"{kind:9s} final returns per seed {[round(f, 1) for f in finals]}, "
               f"mean {statistics.mean(finals):.1f}; curves {curves}")
     if args.output:
         atomic_write_json(args.output, {k: {str(s): c for s, c in v.items()} for k, v in results.items()})

@@ -1,10 +1,11 @@
-"""Learning parity of FastSAC (fp32 and bf16) and stock MushroomRL SAC on MushroomRL's InvertedPendulum.
+"""Learning parity of FastSAC (fp32 and bf16) and stock MushroomRL SAC on gymnasium's Pendulum-v1.
 
-    python launchers/compare_sac.py [--seeds 0 1 2] [--steps 8000] [--output FILE.json]
+    python launchers/compare_sac.py [--seeds 0 1 2] [--steps 10000] [--output FILE.json]
 
-Same hyper-parameters for both (Table 2 with a 500-step warm-up, 256x256 networks); the swing-up
-task with 200-step episodes; every ``--eval-every`` steps the undiscounted return of 3 episodes
-with the stochastic policy. Prints final returns per seed and their means.
+Same hyper-parameters for all (Table 2 with a 500-step warm-up, 256x256 networks, one gradient
+step per environment step); the swing-up task with 200-step episodes; every ``--eval-every``
+steps the undiscounted return of 5 episodes with the stochastic policy. Prints the final returns
+per seed and their means (a random policy scores about -1200, a solved swing-up about -150).
 """
 from __future__ import annotations
 
@@ -14,11 +15,11 @@ import statistics
 import numpy as np
 import torch
 from mushroom_rl.core import Core
-from mushroom_rl.environments import InvertedPendulum
 from mushroom_rl.utils.dataset import compute_J
 
 from agents.fast_sac import FastSAC
 from agents.sac import SACConfig, build_sac
+from environments.gymnasium_env import GymnasiumEnv
 from hiqarl.run_folder import atomic_write_json
 
 
@@ -28,7 +29,8 @@ KINDS = ("stock", "fast", "fast+bf16")
 def run(kind: str, seed: int, steps: int, eval_every: int) -> list[float]:
     torch.manual_seed(seed)
     np.random.seed(seed)
-    mdp = InvertedPendulum(horizon=200)
+    mdp = GymnasiumEnv("Pendulum-v1", horizon=200)
+    mdp.seed(seed)
     cfg = SACConfig(initial_replay_size=500, warmup_transitions=500, hidden=(256, 256))
     agent = build_sac(mdp.info, cfg) if kind == "stock" else FastSAC(mdp.info, cfg,
                                                                     bf16=(kind == "fast+bf16"))
@@ -36,7 +38,7 @@ def run(kind: str, seed: int, steps: int, eval_every: int) -> list[float]:
     curve = []
     for _ in range(steps // eval_every):
         core.learn(n_steps=eval_every, n_steps_per_fit=1, quiet=True)
-        curve.append(float(np.mean(compute_J(core.evaluate(n_episodes=3, quiet=True), 1.0))))
+        curve.append(float(np.mean(compute_J(core.evaluate(n_episodes=5, quiet=True), 1.0))))
     return curve
 
 
@@ -44,7 +46,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--steps", type=int, default=8000)
+    parser.add_argument("--steps", type=int, default=10000)
     parser.add_argument("--eval-every", type=int, default=2000)
     parser.add_argument("--output", default=None)
     args = parser.parse_args()

@@ -2,13 +2,16 @@
 
     python launchers/play_navigation.py --layout training --seed 0 --output episode.png \
         [--locomotion results/pretrained/locomotion] [--navigation DIR|random] \
-        [--adversary DIR|random] [--video episode.gif]
+        [--adversary DIR|random] [--temperature 1e-3] [--video episode.gif] [key=value ...]
 
 --navigation / --adversary take a folder holding ``agent.msh`` (a saved navigation or adversary
-agent) or ``random`` (uniform actions at the navigation rate). The PNG shows walls, static
-obstacles, the moving obstacle's path, the robot's path, the target and the outcome. The video is
-rendered with MuJoCo's offscreen renderer where an offscreen GL backend (EGL or OSMesa) exists;
-where none does, the launcher says so and skips it.
+agent), a training run folder (its checkpoint's protagonist or adversary), or ``random``
+(uniform actions at the navigation rate). ``--temperature`` is appended to the observations, as
+Hi-QARL protagonists and the benchmark adversary expect; saved agents act with their mean
+action. The PNG shows walls, static obstacles,
+the moving obstacle's path, the robot's path, the target and the outcome. The video is rendered
+with MuJoCo's offscreen renderer where an offscreen GL backend (EGL or OSMesa) exists; where none
+does, the launcher says so and skips it.
 """
 from __future__ import annotations
 
@@ -28,7 +31,7 @@ from agents.navigation_agents import build_adversary, build_protagonist
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from environments.navigation_layouts import LAYOUTS
-from hiqarl.checkpoint import CheckpointError, agent_from_bytes
+from hiqarl.checkpoint import CheckpointError, agent_from_bytes, load_checkpoint
 from hiqarl.config import ConfigError, override, parse_overrides, to_dict
 from hiqarl.navigation_plot import offscreen_gl_available, plot_episode
 from hiqarl.two_agent_core import TwoAgentCore
@@ -36,11 +39,16 @@ from hiqarl.two_agent_core import TwoAgentCore
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def load_agent(folder: str) -> Agent:
-    path = Path(folder) / "agent.msh"
-    if not path.is_file():
-        raise CheckpointError(f"{folder} holds no agent.msh (or pass 'random')")
-    return agent_from_bytes(path.read_bytes())
+def load_agent(folder: str, role: str) -> Agent:
+    """The agent saved in ``folder``: its ``agent.msh``, or the ``role`` ('protagonist' or
+    'adversary') of the training run whose checkpoint it holds."""
+    path = Path(folder)
+    if (path / "agent.msh").is_file():
+        return agent_from_bytes((path / "agent.msh").read_bytes())
+    if (path / "checkpoint.pkl").is_file():
+        return load_checkpoint(path / "checkpoint.pkl", restore_rng=False)[0][role]
+    raise CheckpointError(f"{folder} holds neither agent.msh nor a run's checkpoint.pkl "
+                          "(or pass 'random')")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,6 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--locomotion", default=str(ROOT / "results" / "pretrained" / "locomotion"))
     parser.add_argument("--navigation", default="random")
     parser.add_argument("--adversary", default="random")
+    parser.add_argument("--temperature", type=float, default=None,
+                        help="adversary temperature appended to the observations (needed by "
+                             "Hi-QARL protagonists and the benchmark adversary; e.g. 1e-3)")
     parser.add_argument("--output", type=Path, required=True, help="PNG file")
     parser.add_argument("--video", type=Path, default=None, help="GIF file")
     parser.add_argument("overrides", nargs="*", help="navigation config overrides key=value")
@@ -59,17 +70,23 @@ def main(argv: list[str] | None = None) -> int:
         cfg = override(NavigationEnvConfig(), {"layout": args.layout,
                                                 **parse_overrides(args.overrides)})
         locomotion = LocomotionPolicy.load(args.locomotion)
+        if args.temperature is not None and not args.temperature > 0:
+            raise ConfigError(f"--temperature {args.temperature} must be > 0")
         env = Go1Navigation(cfg, n_envs=1, seed=args.seed)
         protagonist = (build_protagonist(env, locomotion, "random", seed=args.seed)
-                       if args.navigation == "random" else load_agent(args.navigation))
+                       if args.navigation == "random" else load_agent(args.navigation, "protagonist"))
         adversary = (build_adversary(env, "random", seed=args.seed + 1)
-                     if args.adversary == "random" else load_agent(args.adversary))
+                     if args.adversary == "random" else load_agent(args.adversary, "adversary"))
     except (ConfigError, CheckpointError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     torch.manual_seed(args.seed)
+    for name, agent in (("navigation", protagonist), ("adversary", adversary)):
+        if getattr(args, name) != "random":
+            agent.deterministic = True  # saved agents act with their mean action, as benchmarked
     core = TwoAgentCore(protagonist, adversary, env)
+    core.temperature = args.temperature
     record = core.run(n_episodes=1, record_trajectory=True)[0]
     target, statics = env.target[0].copy(), env.obstacle_boxes()[0][1:]  # kept until next reset
     plot_episode(env.layout, record, target, statics, args.output,

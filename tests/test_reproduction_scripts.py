@@ -122,3 +122,25 @@ def test_plots_from_stored_logs(tmp_path):
     x, values = ns["curves"](sorted((tmp_path / "exp" / "hiqarl").glob("seed-*")), "success_rate")
     assert list(x) == [1, 2, 3, 4]
     assert values.mean(axis=0) == pytest.approx([0.105, 0.205, 0.305, 0.405])
+
+
+def test_quickstart_trains_evaluates_and_draws_then_skips_on_rerun(tmp_path, capsys):
+    """The README's main job end to end on a tiny budget: a Hi-QARL run, its benchmark
+    evaluation against the shipped benchmark adversary, and the picture; a rerun redoes nothing."""
+    from launchers import quickstart
+    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8, "hidden": "(16,)"}
+    overrides = ["iterations=1", "env.episode_s=0.4", "schedule.temperatures_per_iteration=1"] + [
+        f"{agent}.{k}={v}" for agent in ("protagonist", "adversary") for k, v in small.items()]
+    args = ["--episodes", "1", "--output", str(tmp_path), *overrides]
+    assert quickstart.main(args) == 0
+    run = tmp_path / "runs" / "quick" / "hiqarl" / "seed-0"
+    result = json.loads((run / "benchmark.json").read_text())
+    assert len(result["episodes"]) == 1 and result["method"] == "hiqarl"
+    assert result["settings"]["temperature"] == 1e-3
+    assert (tmp_path / "benchmark_episode.png").stat().st_size > 10_000
+    log = (run / "log.csv").read_text().splitlines()
+    capsys.readouterr()
+    assert quickstart.main(args) == 0
+    out = capsys.readouterr().out
+    assert out.count("nothing to do") == 2 and "already evaluated" in out
+    assert (run / "log.csv").read_text().splitlines() == log

@@ -65,11 +65,18 @@ class BatchedMLP(nn.Module):
         self.refresh()
 
     def refresh(self) -> None:
-        """Re-copy the hidden layers' fp32 masters into their bf16 shadows."""
-        if self.bf16:
-            self._shadow = [(w.detach().to(torch.bfloat16).requires_grad_(),
-                             b.detach().to(torch.bfloat16).requires_grad_())
+        """Copy the hidden layers' fp32 masters into their bf16 shadows (one fused copy)."""
+        if not self.bf16:
+            self._shadow = []
+            return
+        masters = [t for w, b in zip(self.weights[:-1], self.biases[:-1]) for t in (w, b)]
+        if not self._shadow:
+            self._shadow = [(w.detach().to(torch.bfloat16).requires_grad_(w.requires_grad),
+                             b.detach().to(torch.bfloat16).requires_grad_(b.requires_grad))
                             for w, b in zip(self.weights[:-1], self.biases[:-1])]
+            return
+        with torch.no_grad():
+            torch._foreach_copy_([t for pair in self._shadow for t in pair], masters)
 
     def sync_grads(self) -> None:
         """Move the shadows' gradients onto the fp32 masters (after a backward pass)."""
@@ -240,10 +247,9 @@ class FastSAC(Agent):
         self.critic.sync_grads()
         self.critic_optim.step()
         self.critic.refresh()
-        with torch.no_grad():  # Polyak, fp32 masters
-            tau = self.cfg.tau
-            for p, tp in zip(self.critic.parameters(), self.target_critic.parameters()):
-                tp.mul_(1 - tau).add_(p, alpha=tau)
+        with torch.no_grad():  # Polyak, fp32 masters: target += tau (critic - target)
+            torch._foreach_lerp_(list(self.target_critic.parameters()),
+                                 list(self.critic.parameters()), self.cfg.tau)
         self.target_critic.refresh()
         losses["critic_loss"] = float(critic_loss.detach()) / 2
         self.last_losses = losses

@@ -21,6 +21,10 @@ PAPER = {"static": (0.0, 0.0), "random": (0.0, 0.0), "rarl": (0.13, 0.01), "hiqa
 """The paper's robustness over 10 seeds, mean and +- (printed with a '%' sign; read as fractions)."""
 
 
+OUTCOMES = ("reached", "collided", "fell", "timeout")
+"""Episode outcomes pooled over the seeds' benchmark episodes (a second, diagnostic table)."""
+
+
 def bootstrap_ci(values: np.ndarray, n: int = 10_000, seed: int = 0) -> tuple[float, float]:
     """95 % percentile bootstrap interval of the mean over seeds."""
     rng = np.random.default_rng(seed)
@@ -31,14 +35,18 @@ def bootstrap_ci(values: np.ndarray, n: int = 10_000, seed: int = 0) -> tuple[fl
 def summarise(group: Path) -> dict[str, dict]:
     rows = {}
     for method, runs in run_folders(group).items():
-        rates = [b["success_rate"] for b in map(read_benchmark, runs) if b is not None]
+        results = [b for b in map(read_benchmark, runs) if b is not None]
+        rates = [b["success_rate"] for b in results]
         if not rates:
             continue
+        episodes = [e for b in results for e in b["episodes"]]
         values = np.array(rates, dtype=float)
         lo, hi = bootstrap_ci(values)
         rows[method] = {"seeds": len(values), "per_seed": rates, "mean": float(values.mean()),
                         "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0,
-                        "ci95": [lo, hi], "paper": PAPER[method]}
+                        "ci95": [lo, hi], "paper": PAPER[method],
+                        "outcomes": {k: float(np.mean([bool(e[k]) for e in episodes]))
+                                     for k in OUTCOMES}}
     if not rows:
         raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)")
     return rows
@@ -54,6 +62,12 @@ def markdown(rows: dict[str, dict], experiment: str) -> str:
             lines.append(f"| {LABELS[m]} | {r['seeds']} | {r['mean']:.2f} +- {r['std']:.2f} | "
                          f"[{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] | "
                          f"{r['paper'][0]:.2f} +- {r['paper'][1]:.2f} |")
+    lines += ["", "Benchmark episode outcomes, pooled over seeds (fraction of episodes)", "",
+              "| Algorithm | " + " | ".join(OUTCOMES) + " |", "|---" * (1 + len(OUTCOMES)) + "|"]
+    for m in METHOD_ORDER:
+        if m in rows:
+            lines.append(f"| {LABELS[m]} | " + " | ".join(
+                f"{rows[m]['outcomes'][k]:.2f}" for k in OUTCOMES) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -69,6 +69,14 @@ def test_success_needs_reach_without_collision_or_fall():
         success_rate([])
 
 
+def episodes(rate: float, n: int = 10) -> list[dict]:
+    """n benchmark episodes: the first rate*n reach the target; of the others, alternately one
+    collides and one times out."""
+    wins = round(rate * n)
+    return [{"success": i < wins, "reached": i < wins, "collided": i >= wins and (i - wins) % 2 == 0,
+             "fell": False, "timeout": i >= wins and (i - wins) % 2 == 1} for i in range(n)]
+
+
 def make_results(root: Path, rates: dict[str, list[float]], iterations: int = 4) -> Path:
     group = root / "exp"
     for method, per_seed in rates.items():
@@ -76,7 +84,8 @@ def make_results(root: Path, rates: dict[str, list[float]], iterations: int = 4)
             run = group / method / f"seed-{seed}"
             run.mkdir(parents=True)
             (run / "config.json").write_text(json.dumps({"method": method, "seed": seed, "x": 1}))
-            (run / "benchmark.json").write_text(json.dumps({"success_rate": rate, "episodes": []}))
+            (run / "benchmark.json").write_text(json.dumps({"success_rate": rate,
+                                                            "episodes": episodes(rate)}))
             rows = ["iteration,success_rate,adversary_entropy,temperature_mean"]
             rows += [f"{i},{0.1 * i + 0.01 * seed},{-0.5 * i},{0.05 / (i + 1)}"
                      for i in range(1, iterations + 1)]
@@ -98,6 +107,10 @@ def test_table_numbers_by_hand(tmp_path):
     assert table["static"]["seeds"] == 1 and table["hiqarl"]["paper"] == [0.39, 0.09]
     md = (tmp_path / "out" / "table.md").read_text()
     assert "| Hi-QARL (ours) | 3 | 0.40 +- 0.20 |" in md
+    # outcomes pooled over 30 episodes: 12 reached; failures 8, 6, 4 split evenly -> 9 and 9
+    assert table["hiqarl"]["outcomes"] == pytest.approx(
+        {"reached": 0.4, "collided": 0.3, "fell": 0.0, "timeout": 0.3})
+    assert "| Hi-QARL (ours) | 0.40 | 0.30 | 0.00 | 0.30 |" in md
     assert r"$0.40\pm0.20$" in (tmp_path / "out" / "table.tex").read_text()
 
 

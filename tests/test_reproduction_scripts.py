@@ -157,3 +157,32 @@ def test_quickstart_trains_evaluates_and_draws_then_skips_on_rerun(tmp_path, cap
     out = capsys.readouterr().out
     assert out.count("nothing to do") == 2 and "already evaluated" in out
     assert (run / "log.csv").read_text().splitlines() == log
+
+
+def test_parallel_evaluation_equals_serial_and_a_new_adversary_re_evaluates(tmp_path, capsys):
+    from launchers import evaluate
+    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8, "hidden": "(16,)"}
+    overrides = ["iterations=1", "env.episode_s=0.4", "schedule.temperatures_per_iteration=1"] + [
+        f"{agent}.{k}={v}" for agent in ("protagonist", "adversary") for k, v in small.items()]
+    for method in ("rarl", "static"):
+        assert train.main(["--method", method, "--config", "quick", "--runs-dir", str(tmp_path),
+                           "--experiment", "exp", "--quiet", *overrides]) == 0
+    base = ["--experiment", "exp", "--runs-dir", str(tmp_path), "--episodes", "2"]
+    assert evaluate.main(base + ["--jobs", "2"]) == 0
+    parallel = {m: json.loads((tmp_path / "exp" / m / "seed-0" / "benchmark.json").read_text())
+                for m in ("rarl", "static")}
+    assert evaluate.main(base + ["--jobs", "1", "--force"]) == 0
+    for m, result in parallel.items():
+        serial = json.loads((tmp_path / "exp" / m / "seed-0" / "benchmark.json").read_text())
+        assert serial == result and len(serial["episodes"]) == 2
+    # another benchmark adversary is not "already evaluated" (settings hold its path and sha256)
+    other = tmp_path / "adv"
+    other.mkdir()
+    blob = (ROOT / "results" / "pretrained" / "benchmark_adversary" / "agent.msh").read_bytes()
+    (other / "agent.msh").write_bytes(blob)
+    capsys.readouterr()
+    assert evaluate.main(base + ["--adversary", str(other), "--methods", "static"]) == 0
+    assert "success rate" in capsys.readouterr().out
+    assert evaluate.main(base + ["--adversary", str(other), "--methods", "static"]) == 0
+    assert "already evaluated" in capsys.readouterr().out
+    assert evaluate.main(base + ["--jobs", "0"]) == 2

@@ -93,15 +93,35 @@ class BatchedMLP(nn.Module):
             bs.requires_grad_(requires_grad)
         return self
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, detached: bool = False) -> torch.Tensor:
+        """``detached``: gradients flow to ``x`` only, never to the weights."""
         if x.dim() == 2:
             x = x.unsqueeze(0).expand(self.n, -1, -1)
         hidden = self._shadow if self.bf16 else list(zip(self.weights[:-1], self.biases[:-1]))
+        last_w, last_b = self.weights[-1], self.biases[-1]
+        if detached:
+            hidden = [(w.detach(), b.detach()) for w, b in hidden]
+            last_w, last_b = last_w.detach(), last_b.detach()
         if self.bf16:
             x = x.to(torch.bfloat16)
         for w, b in hidden:
             x = torch.relu(torch.baddbmm(b, x, w))
-        return torch.baddbmm(self.biases[-1], x.float(), self.weights[-1])  # fp32 last layer
+        return torch.baddbmm(last_b, x.float(), last_w)  # fp32 last layer
+
+
+def alpha_loss_grad(log_alpha: torch.Tensor, logp: torch.Tensor, target_entropy: float
+                    ) -> torch.Tensor:
+    """Gradient in ``log_alpha`` of MushroomRL's temperature loss
+    ``-(exp(log_alpha) * (log pi + target_entropy)).mean()``, written out (no autograd graph)."""
+    with torch.no_grad():
+        return -(log_alpha.exp() * (logp.detach() + target_entropy).mean())
+
+
+def _clear_grads(optimizer: torch.optim.Optimizer) -> None:
+    """``optimizer.zero_grad()`` (set to None) without its per-call bookkeeping."""
+    for group in optimizer.param_groups:
+        for p in group["params"]:
+            p.grad = None
 
 
 class _FastSACPolicy(Policy):
@@ -204,8 +224,9 @@ class FastSAC(Agent):
         return action, logp
 
     @staticmethod
-    def _q(net: BatchedMLP, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-        return net(torch.cat([s, a], dim=1)).squeeze(-1)  # (2, B), fp32
+    def _q(net: BatchedMLP, s: torch.Tensor, a: torch.Tensor, detached: bool = False
+           ) -> torch.Tensor:
+        return net(torch.cat([s, a], dim=1), detached).squeeze(-1)  # (2, B), fp32
 
     def _alpha(self, s: torch.Tensor) -> torch.Tensor:
         return s[:, -1] if self.per_sample_temperature else self.log_alpha.exp()
@@ -220,20 +241,17 @@ class FastSAC(Agent):
         losses = {}
         if self.replay_size > self.cfg.warmup_transitions:
             a_new, logp = self._act(s)
-            self.critic.requires_grad_(False)  # MushroomRL discards these gradients: skip them
-            q = self._q(self.critic, s, a_new).min(dim=0).values
-            self.critic.requires_grad_(True)
+            # MushroomRL discards the critics' weight gradients of this loss: never compute them
+            q = self._q(self.critic, s, a_new, detached=True).min(dim=0).values
             actor_loss = (self._alpha(s).detach() * logp - q).mean()
-            self.actor_optim.zero_grad()
+            _clear_grads(self.actor_optim)
             actor_loss.backward()
             self.actor.sync_grads()
             self.actor_optim.step()
             self.actor.refresh()
             losses["actor_loss"] = float(actor_loss.detach())
             if not self.per_sample_temperature:
-                alpha_loss = -(self.log_alpha.exp() * (logp.detach() + self.target_entropy)).mean()
-                self.alpha_optim.zero_grad()
-                alpha_loss.backward()
+                self.log_alpha.grad = alpha_loss_grad(self.log_alpha, logp, self.target_entropy)
                 self.alpha_optim.step()
         with torch.no_grad():
             a_next, logp_next = self._act(ss)
@@ -242,7 +260,7 @@ class FastSAC(Agent):
             target = r + self.mdp_info.gamma * q_next
         q = self._q(self.critic, s, a)
         critic_loss = F.mse_loss(q[0], target) + F.mse_loss(q[1], target)  # one backward, two critics
-        self.critic_optim.zero_grad()
+        _clear_grads(self.critic_optim)
         critic_loss.backward()
         self.critic.sync_grads()
         self.critic_optim.step()

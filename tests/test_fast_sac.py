@@ -106,3 +106,13 @@ def test_per_sample_temperature_is_not_learned():
         agent.fit([(s, np.array([0.2]), 1.0, s, False, False)])
     assert agent.log_alpha.item() == before
     assert torch.allclose(agent._alpha(torch.tensor([[0.0, 0.05]])), torch.tensor([0.05]))
+
+
+def test_written_out_temperature_gradient_equals_autograd():
+    from agents.fast_sac import alpha_loss_grad
+    torch.manual_seed(1)
+    log_alpha = torch.tensor(-0.7, requires_grad=True)
+    logp = torch.randn(256) * 2
+    loss = -(log_alpha.exp() * (logp + (-3.0))).mean()  # MushroomRL SAC._update_alpha's loss
+    loss.backward()
+    assert torch.allclose(alpha_loss_grad(log_alpha.detach(), logp, -3.0), log_alpha.grad)

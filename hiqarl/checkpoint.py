@@ -92,3 +92,15 @@ def load_checkpoint(path: str | os.PathLike, restore_rng: bool = True
     if restore_rng:
         set_rng_state(payload["rng"])
     return agents, state
+
+
+def load_saved_agent(folder: str | os.PathLike, role: str) -> Agent:
+    """The agent saved in ``folder``: its ``agent.msh`` (an exported agent, e.g. the benchmark
+    adversary), or the ``role`` ('protagonist' or 'adversary') of the training run whose
+    ``checkpoint.pkl`` it holds."""
+    path = Path(folder)
+    if (path / "agent.msh").is_file():
+        return agent_from_bytes((path / "agent.msh").read_bytes())
+    if (path / "checkpoint.pkl").is_file():
+        return load_checkpoint(path / "checkpoint.pkl", restore_rng=False)[0][role]
+    raise CheckpointError(f"{folder} holds neither agent.msh nor a run's checkpoint.pkl")

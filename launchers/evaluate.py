@@ -23,7 +23,7 @@ from pathlib import Path
 
 from hiqarl.adversarial_training import METHODS
 from hiqarl.benchmark import BenchmarkConfig, evaluate_protagonist, success_rate
-from hiqarl.checkpoint import CheckpointError, agent_from_bytes, load_checkpoint
+from hiqarl.checkpoint import CheckpointError, load_saved_agent
 from hiqarl.config import ConfigError, to_dict
 from hiqarl.run_folder import atomic_write_json
 
@@ -31,18 +31,17 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def load_adversary(folder: Path):
-    path = folder / "agent.msh"
-    if not path.is_file():
-        raise CheckpointError(f"benchmark adversary {path} does not exist: train it with "
-                              "launchers/train_benchmark_adversary.py")
-    return agent_from_bytes(path.read_bytes())
+    if not (folder / "agent.msh").is_file():
+        raise CheckpointError(f"benchmark adversary {folder / 'agent.msh'} does not exist: "
+                              "train it with launchers/train_benchmark_adversary.py")
+    return load_saved_agent(folder, "adversary")
 
 
 def evaluate_run(run: Path, method: str, cfg: BenchmarkConfig, adversary_path: Path,
                  settings: dict) -> str:
     """Play the benchmark with the run's protagonist; write its ``benchmark.json`` atomically."""
-    agents, _ = load_checkpoint(run / "checkpoint.pkl", restore_rng=False)
-    episodes = evaluate_protagonist(agents["protagonist"], load_adversary(adversary_path), cfg)
+    protagonist = load_saved_agent(run, "protagonist")
+    episodes = evaluate_protagonist(protagonist, load_adversary(adversary_path), cfg)
     rate = success_rate(episodes)
     atomic_write_json(run / "benchmark.json", {"settings": settings, "method": method,
                                                "run": run.name, "success_rate": rate,

@@ -24,31 +24,18 @@ import tempfile
 from pathlib import Path
 
 import torch
-from mushroom_rl.core import Agent
 
 from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_adversary, build_protagonist
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from environments.navigation_layouts import LAYOUTS
-from hiqarl.checkpoint import CheckpointError, agent_from_bytes, load_checkpoint
+from hiqarl.checkpoint import CheckpointError, load_saved_agent
 from hiqarl.config import ConfigError, override, parse_overrides, to_dict
 from hiqarl.navigation_plot import offscreen_gl_available, plot_episode
 from hiqarl.two_agent_core import TwoAgentCore
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def load_agent(folder: str, role: str) -> Agent:
-    """The agent saved in ``folder``: its ``agent.msh``, or the ``role`` ('protagonist' or
-    'adversary') of the training run whose checkpoint it holds."""
-    path = Path(folder)
-    if (path / "agent.msh").is_file():
-        return agent_from_bytes((path / "agent.msh").read_bytes())
-    if (path / "checkpoint.pkl").is_file():
-        return load_checkpoint(path / "checkpoint.pkl", restore_rng=False)[0][role]
-    raise CheckpointError(f"{folder} holds neither agent.msh nor a run's checkpoint.pkl "
-                          "(or pass 'random')")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,9 +61,9 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--temperature {args.temperature} must be > 0")
         env = Go1Navigation(cfg, n_envs=1, seed=args.seed)
         protagonist = (build_protagonist(env, locomotion, "random", seed=args.seed)
-                       if args.navigation == "random" else load_agent(args.navigation, "protagonist"))
+                       if args.navigation == "random" else load_saved_agent(args.navigation, "protagonist"))
         adversary = (build_adversary(env, "random", seed=args.seed + 1)
-                     if args.adversary == "random" else load_agent(args.adversary, "adversary"))
+                     if args.adversary == "random" else load_saved_agent(args.adversary, "adversary"))
     except (ConfigError, CheckpointError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -74,7 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, CheckpointError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    settings = {**to_dict(cfg), "adversary": str(adversary_path),
+    shown = adversary_path.resolve()  # relative to the repository when inside it: portable
+    shown = shown.relative_to(ROOT) if shown.is_relative_to(ROOT) else shown
+    settings = {**to_dict(cfg), "adversary": str(shown),
                 "adversary_sha256": hashlib.sha256((adversary_path / "agent.msh").read_bytes()
                                                    ).hexdigest()}  # a retrained one re-evaluates
     group = args.runs_dir / args.experiment

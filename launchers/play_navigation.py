@@ -3,6 +3,8 @@
     python launchers/play_navigation.py --layout training --seed 0 --output episode.png \
         [--locomotion results/pretrained/locomotion] [--navigation DIR|random] \
         [--adversary DIR|random] [--temperature 1e-3] [--video episode.gif] [key=value ...]
+    python launchers/play_navigation.py --benchmark --navigation RUN_DIR \
+        --adversary results/pretrained/benchmark_adversary --output episode.png
 
 --navigation / --adversary take a folder holding ``agent.msh`` (a saved navigation or adversary
 agent), a training run folder (its checkpoint's protagonist or adversary), or ``random``
@@ -30,6 +32,7 @@ from agents.navigation_agents import build_adversary, build_protagonist
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from environments.navigation_layouts import LAYOUTS
+from hiqarl.benchmark import BenchmarkConfig
 from hiqarl.checkpoint import CheckpointError, load_saved_agent
 from hiqarl.config import ConfigError, override, parse_overrides, to_dict
 from hiqarl.navigation_plot import offscreen_gl_available, plot_episode
@@ -42,7 +45,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--layout", default="training", help=f"one of {sorted(LAYOUTS)}")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--benchmark", action="store_true",
+                        help="the benchmark's episode: its environment config (maze, strict "
+                             "termination), seed and temperature, unless given")
+    parser.add_argument("--seed", type=int, default=None, help="default 0 (benchmark: its seed)")
     parser.add_argument("--locomotion", default=str(ROOT / "results" / "pretrained" / "locomotion"))
     parser.add_argument("--navigation", default="random")
     parser.add_argument("--adversary", default="random")
@@ -54,8 +60,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("overrides", nargs="*", help="navigation config overrides key=value")
     args = parser.parse_args(argv)
     try:
-        cfg = override(NavigationEnvConfig(), {"layout": args.layout,
-                                                **parse_overrides(args.overrides)})
+        if args.benchmark:
+            bench = BenchmarkConfig()
+            cfg = override(bench.env, parse_overrides(args.overrides))
+            args.layout = cfg.layout
+            args.seed = bench.seed if args.seed is None else args.seed
+            args.temperature = bench.temperature if args.temperature is None else args.temperature
+        else:
+            cfg = override(NavigationEnvConfig(), {"layout": args.layout,
+                                                    **parse_overrides(args.overrides)})
+            args.seed = 0 if args.seed is None else args.seed
         locomotion = LocomotionPolicy.load(args.locomotion)
         if args.temperature is not None and not args.temperature > 0:
             raise ConfigError(f"--temperature {args.temperature} must be > 0")

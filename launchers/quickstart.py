@@ -21,7 +21,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from hiqarl.benchmark import BENCHMARK_ENV, BenchmarkConfig
 from launchers import evaluate, play_navigation, train
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -40,7 +39,6 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     runs = args.output / "runs"
-    bench = BenchmarkConfig()
     picture = args.output / "benchmark_episode.png"
     steps = [
         (train.main, ["--method", "hiqarl", "--seed", str(args.seed), "--config", "quick",
@@ -48,12 +46,9 @@ def main(argv: list[str] | None = None) -> int:
         (evaluate.main, ["--experiment", "quick", "--runs-dir", str(runs), "--methods", "hiqarl",
                          "--episodes", str(args.episodes)]),
         (play_navigation.main, [
-            "--layout", BENCHMARK_ENV.layout, "--seed", str(bench.seed),
-            "--navigation", str(train.run_dir(runs, "quick", "hiqarl", args.seed)),
+            "--benchmark", "--navigation", str(train.run_dir(runs, "quick", "hiqarl", args.seed)),
             "--adversary", str(ROOT / "results" / "pretrained" / "benchmark_adversary"),
-            "--temperature", str(bench.temperature), "--output", str(picture),
-            f"terminate_on_collision={str(BENCHMARK_ENV.terminate_on_collision).lower()}",
-            f"terminate_on_reach={str(BENCHMARK_ENV.terminate_on_reach).lower()}"]),
+            "--output", str(picture)]),
     ]
     for step, step_args in steps:
         if step is play_navigation.main and picture.exists():

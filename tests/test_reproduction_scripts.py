@@ -151,8 +151,9 @@ def test_quickstart_trains_evaluates_and_draws_then_skips_on_rerun(tmp_path, cap
     assert len(result["episodes"]) == 1 and result["method"] == "hiqarl"
     assert result["settings"]["temperature"] == 1e-3
     assert (tmp_path / "benchmark_episode.png").stat().st_size > 10_000
+    first = result["episodes"][0]  # the picture is the benchmark's first episode
+    assert f"{first['length']} steps, success={first['success']}" in capsys.readouterr().out
     log = (run / "log.csv").read_text().splitlines()
-    capsys.readouterr()
     assert quickstart.main(args) == 0
     out = capsys.readouterr().out
     assert out.count("nothing to do") == 2 and "already evaluated" in out

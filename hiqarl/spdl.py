@@ -27,9 +27,12 @@ class SPDLConfig:
     """The Gamma curriculum over the adversary's temperature."""
 
     init_shape: float = 50.0
-    """Initial shape k (QARL's 50: with rate 1000 the mean temperature is 0.05)."""
-    init_rate: float = 1000.0
-    """Initial rate (QARL's 1000)."""
+    """Initial shape k (QARL's 50)."""
+    init_rate: float = 50.0
+    """Initial rate: mean temperature init_shape / init_rate = 1, like RARL's and SAC's initial
+    alpha. Chosen over QARL's 1000 (mean 0.05), which on Table 5's reward scale is already nearly
+    rational, against the paper's "we start ... with a highly random adversary": with it, Hi-QARL's
+    online success was 0 after 70 paper-scale iterations while RARL's was 0.6-1.0 (README)."""
     target_shape: float = 1.0
     """Target mu = Gamma(1, 1e3): shape 1."""
     target_rate: float = 1000.0

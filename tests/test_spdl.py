@@ -30,6 +30,10 @@ def test_kl_gradient_matches_finite_differences():
     assert gamma_kl_grad(a, b, 1, 1000) == pytest.approx(num, rel=1e-5)
 
 
+# QARL's initial Gamma(50, 1000), mean 0.05: the hand-made buffers below are sized for it.
+QARL_INIT = dict(init_shape=50.0, init_rate=1000.0)
+
+
 def filled(cur: GammaCurriculum, J_of_alpha) -> GammaCurriculum:
     for alpha in cur.sample(cur.cfg.buffer_size):
         cur.add(alpha, J_of_alpha(alpha))
@@ -38,7 +42,7 @@ def filled(cur: GammaCurriculum, J_of_alpha) -> GammaCurriculum:
 
 @pytest.mark.parametrize("learn_rate", [True, False])
 def test_high_return_moves_towards_the_target_inside_the_trust_region(learn_rate):
-    cfg = SPDLConfig(xi=10.0, eps=0.5, learn_rate=learn_rate)
+    cfg = SPDLConfig(xi=10.0, eps=0.5, learn_rate=learn_rate, **QARL_INIT)
     cur = filled(GammaCurriculum(cfg, seed=1), lambda a: 50.0)  # J well above xi everywhere
     before = (cur.shape, cur.rate, cur.kl_to_target())
     info = cur.update()
@@ -52,7 +56,7 @@ def test_high_return_moves_towards_the_target_inside_the_trust_region(learn_rate
 
 
 def test_far_below_threshold_does_not_move():
-    cur = filled(GammaCurriculum(SPDLConfig(xi=100.0), seed=2), lambda a: -5.0)
+    cur = filled(GammaCurriculum(SPDLConfig(xi=100.0, **QARL_INIT), seed=2), lambda a: -5.0)
     before = (cur.shape, cur.rate)
     info = cur.update()
     assert (cur.shape, cur.rate) == before and "no update" in info["status"]
@@ -62,8 +66,8 @@ def test_far_below_threshold_does_not_move():
 def test_performance_constraint_limits_the_step():
     # J falls as the temperature drops (a more rational adversary): the xi constraint binds
     J = lambda a: 1000.0 * a  # noqa: E731  (mean J 50 at mean alpha 0.05)
-    free = filled(GammaCurriculum(SPDLConfig(xi=0.0), seed=3), J)
-    tight = filled(GammaCurriculum(SPDLConfig(xi=48.0), seed=3), J)
+    free = filled(GammaCurriculum(SPDLConfig(xi=0.0, **QARL_INIT), seed=3), J)
+    tight = filled(GammaCurriculum(SPDLConfig(xi=48.0, **QARL_INIT), seed=3), J)
     free.update()
     tight.update()
     assert tight.kl_to_target() > free.kl_to_target()
@@ -71,19 +75,19 @@ def test_performance_constraint_limits_the_step():
 
 
 def test_lost_threshold_freezes_and_state_round_trip():
-    cur = filled(GammaCurriculum(SPDLConfig(xi=10.0), seed=4), lambda a: 50.0)
+    cur = filled(GammaCurriculum(SPDLConfig(xi=10.0, **QARL_INIT), seed=4), lambda a: 50.0)
     cur.update()
     assert cur.threshold_reached
     filled(cur, lambda a: 0.0)
     before = (cur.shape, cur.rate)
     cur.update()
     assert (cur.shape, cur.rate) == before
-    other = GammaCurriculum(SPDLConfig(xi=10.0), seed=99)
+    other = GammaCurriculum(SPDLConfig(xi=10.0, **QARL_INIT), seed=99)
     other.load_state_dict(cur.state_dict())
     assert (other.shape, other.rate, other.threshold_reached) == (cur.shape, cur.rate, True)
     assert np.array_equal(other.sample(5), cur.sample(5))
     with pytest.raises(ValueError, match="another SPDL config"):
-        GammaCurriculum(SPDLConfig(xi=11.0)).load_state_dict(cur.state_dict())
+        GammaCurriculum(SPDLConfig(xi=11.0, **QARL_INIT)).load_state_dict(cur.state_dict())
 
 
 def test_bad_input():

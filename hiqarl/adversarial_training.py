@@ -28,28 +28,12 @@ from environments.navigation import NAV_TERM_NAMES, Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from hiqarl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from hiqarl.config import ConfigError, require, to_dict
+from hiqarl.methods import METHODS, MethodSpec  # noqa: F401  (re-exported)
 from hiqarl.run_folder import RunFolder, write_run_metadata
 from hiqarl.spdl import GammaCurriculum, SPDLConfig
 from hiqarl.two_agent_core import EpisodeRecord, TwoAgentCore
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-@dataclasses.dataclass(frozen=True)
-class MethodSpec:
-    """What distinguishes the four methods."""
-
-    adversary: Literal["temperature_sac", "sac", "still", "random"]
-    adversary_learns: bool
-    curriculum: bool
-
-
-METHODS: dict[str, MethodSpec] = {
-    "hiqarl": MethodSpec("temperature_sac", adversary_learns=True, curriculum=True),
-    "rarl": MethodSpec("sac", adversary_learns=True, curriculum=False),
-    "static": MethodSpec("still", adversary_learns=False, curriculum=False),
-    "random": MethodSpec("random", adversary_learns=False, curriculum=False),
-}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -153,7 +137,7 @@ class AdversarialTrainer:
         cfg.validate()
         self.cfg = cfg
         self.spec = METHODS[cfg.method]
-        self.run = RunFolder(run_dir, cfg, LOG_FIELDS)
+        self.run = RunFolder(run_dir, cfg, LOG_FIELDS, ignore=self.spec.unused_sections)
 
     @property
     def finished(self) -> bool:

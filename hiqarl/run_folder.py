@@ -83,8 +83,10 @@ class RunFolder:
     (rows newer than the checkpoint being resumed are dropped) and ``done.json``."""
 
     def __init__(self, path: str | os.PathLike, config: Any, log_fields: list[str],
-                 extendable: tuple[str, ...] = ()):
+                 extendable: tuple[str, ...] = (), ignore: tuple[str, ...] = ()):
         self.path = Path(path)
+        self.ignore = ignore
+        """Top-level config keys this run never reads: a stored run may differ there."""
         self.config = config
         self.log_fields = list(log_fields)
         self.checkpoint = self.path / "checkpoint.pkl"
@@ -103,6 +105,8 @@ class RunFolder:
         saved = self.path / "config.json"
         old = to_dict(from_dict(type(self.config), json.loads(saved.read_text())))
         new = to_dict(self.config)
+        for key in self.ignore:
+            old[key] = new[key]
         for key in self.extendable:
             if new[key] < old[key]:
                 raise ConfigError(f"extending {self.path}: {key}={new[key]} is below the stored "
@@ -126,8 +130,11 @@ class RunFolder:
             old = from_dict(cls, json.loads(saved.read_text()))
         except (ConfigError, ValueError) as err:
             raise CheckpointError(f"{saved} is not a {cls.__name__}: {err}") from err
-        if old != self.config:
-            old_d, new_d = to_dict(old), to_dict(self.config)
+        old_d, new_d = to_dict(old), to_dict(self.config)
+        for key in self.ignore:
+            old_d.pop(key, None)
+            new_d.pop(key, None)
+        if old_d != new_d:
             if self.extendable and all(old_d[k] <= new_d[k] for k in self.extendable) and \
                     {k: v for k, v in old_d.items() if k not in self.extendable} == \
                     {k: v for k, v in new_d.items() if k not in self.extendable}:

@@ -6,6 +6,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from hiqarl.methods import METHODS
+
 METHOD_ORDER = ("static", "random", "rarl", "hiqarl")
 LABELS = {"static": "Static", "random": "Random", "rarl": "RARL", "hiqarl": "Hi-QARL (ours)"}
 
@@ -25,20 +27,22 @@ def run_folders(group: Path) -> dict[str, list[Path]]:
 
 
 def check_one_config(group: Path, runs: list[Path]) -> None:
-    """All runs of an experiment must share their config up to method and seed."""
-    reference, first = None, None
-    for run in runs:
-        path = run / "config.json"
-        if not path.exists():
-            continue
-        config = json.loads(path.read_text())
-        config.pop("method", None)
-        config.pop("seed", None)
-        if reference is None:
-            reference, first = config, run
-        elif config != reference:
-            raise StoredRunsError(f"{group} holds runs of different configs: {run} differs from "
-                                  f"{first} (beyond method and seed)")
+    """All runs of an experiment must share their config up to method and seed, in every
+    section their methods read (:attr:`hiqarl.methods.MethodSpec.unused_sections`)."""
+    configs = {run: json.loads((run / "config.json").read_text()) for run in runs
+               if (run / "config.json").exists()}
+    keys = set().union(*configs.values()) - {"method", "seed"}
+    seen: dict[str, tuple[Any, Path]] = {}  # section -> (value, first run that reads it)
+    for run, config in configs.items():
+        spec = METHODS.get(config.get("method"))
+        unused = set(spec.unused_sections) if spec else set()
+        for key in sorted(keys - unused):
+            value = config.get(key)
+            if key not in seen:
+                seen[key] = (value, run)
+            elif value != seen[key][0]:
+                raise StoredRunsError(f"{group} holds runs of different configs: {run} differs "
+                                      f"from {seen[key][1]} in {key!r} (beyond method and seed)")
 
 
 def read_log(run: Path) -> list[dict[str, float]]:

@@ -114,3 +114,7 @@ def test_bad_input(locomotion_dir, tmp_path):
     AdversarialTrainer(cfg, tmp_path).train(quiet=True)
     with pytest.raises(ConfigError, match="method: 'rarl' -> 'hiqarl'"):
         AdversarialTrainer(override(cfg, {"method": "hiqarl"}), tmp_path)
+    # RARL never reads the curriculum's config: a change there is the same run, finished
+    assert AdversarialTrainer(override(cfg, {"spdl.init_rate": 7.0}), tmp_path).finished
+    with pytest.raises(ConfigError, match="protagonist.batch_size: 8 -> 16"):
+        AdversarialTrainer(override(cfg, {"protagonist.batch_size": 16}), tmp_path)

@@ -124,6 +124,24 @@ def test_table_refuses_runs_of_different_configs(tmp_path, capsys):
     assert "different configs" in capsys.readouterr().err
 
 
+def test_config_sections_a_method_never_reads_may_differ(tmp_path):
+    from hiqarl.stored_runs import StoredRunsError, check_one_config
+    group = tmp_path / "exp"
+    runs = {}
+    for method, seed, spdl in [("hiqarl", 0, 50), ("hiqarl", 1, 50), ("rarl", 0, 1000),
+                               ("static", 0, 7)]:
+        run = runs[method, seed] = group / method / f"seed-{seed}"
+        run.mkdir(parents=True)
+        (run / "config.json").write_text(json.dumps(
+            {"method": method, "seed": seed, "x": 1, "spdl": {"init_rate": spdl},
+             "adversary": {"lr": 3 if method == "static" else 1}}))
+    check_one_config(group, list(runs.values()))  # RARL reads no spdl, Static no adversary
+    (runs["hiqarl", 1] / "config.json").write_text(json.dumps(
+        {"method": "hiqarl", "seed": 1, "x": 1, "spdl": {"init_rate": 1000}, "adversary": {"lr": 1}}))
+    with pytest.raises(StoredRunsError, match="hiqarl/seed-1 differs from .*hiqarl/seed-0 in 'spdl'"):
+        check_one_config(group, list(runs.values()))
+
+
 def test_plots_from_stored_logs(tmp_path):
     make_results(tmp_path, {"hiqarl": [0.2, 0.4], "rarl": [0.1, 0.1]})
     ns = script("make_plots.py")

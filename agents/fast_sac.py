@@ -13,6 +13,9 @@ on ``alpha * log pi - min(Q0, Q1)`` and one temperature step; then one critic st
 * the replay memory is preallocated numpy arrays;
 * the actor step does not compute the critics' weight gradients (MushroomRL computes and
   discards them);
+* the backward passes are written out (:meth:`BatchedMLP.backward` and the actor step's chain
+  rule through the tanh-Gaussian), so an update builds no autograd graph; tests check every
+  gradient against autograd;
 * with ``bf16=True`` the hidden layers run on bfloat16 copies of the weights (fast on AMX CPUs),
   while the last layers, the master weights, the Adam state and the Polyak update stay in fp32.
 
@@ -26,7 +29,6 @@ import math
 import numpy as np
 import torch
 import torch.nn as nn
-import torch.nn.functional as F
 from mushroom_rl.core import Agent
 from mushroom_rl.policy import Policy
 
@@ -40,9 +42,10 @@ class BatchedMLP(nn.Module):
     """``n`` independent ReLU MLPs evaluated as one: input (B, in) or (n, B, in) -> (n, B, out).
 
     The parameters are fp32 masters. With :meth:`set_bf16`, the hidden layers run on bfloat16
-    copies of them (refreshed by :meth:`refresh` after every optimiser step; their gradients are
-    moved onto the fp32 masters by :meth:`sync_grads`), so the matrix products use the CPU's
-    bf16 units without a cast per call; the last layer always runs in fp32 on its master weights.
+    copies of them (refreshed by :meth:`refresh` after every optimiser step), so the matrix
+    products use the CPU's bf16 units without a cast per call; the last layer always runs in fp32
+    on its master weights. :meth:`forward_cached` and :meth:`backward` are the forward and the
+    written-out backward pass of a training step; the gradients land on the fp32 masters.
     """
 
     def __init__(self, n: int, sizes: list[int]):
@@ -70,43 +73,62 @@ class BatchedMLP(nn.Module):
             self._shadow = []
             return
         masters = [t for w, b in zip(self.weights[:-1], self.biases[:-1]) for t in (w, b)]
-        if not self._shadow:
-            self._shadow = [(w.detach().to(torch.bfloat16).requires_grad_(w.requires_grad),
-                             b.detach().to(torch.bfloat16).requires_grad_(b.requires_grad))
-                            for w, b in zip(self.weights[:-1], self.biases[:-1])]
-            return
         with torch.no_grad():
-            torch._foreach_copy_([t for pair in self._shadow for t in pair], masters)
+            if not self._shadow:
+                self._shadow = [(w.to(torch.bfloat16), b.to(torch.bfloat16))
+                                for w, b in zip(self.weights[:-1], self.biases[:-1])]
+            else:
+                torch._foreach_copy_([t for pair in self._shadow for t in pair], masters)
 
-    def sync_grads(self) -> None:
-        """Move the shadows' gradients onto the fp32 masters (after a backward pass)."""
-        for (w, b), (ws, bs) in zip(zip(self.weights[:-1], self.biases[:-1]), self._shadow):
-            for master, shadow in ((w, ws), (b, bs)):
-                if shadow.grad is not None:
-                    master.grad = shadow.grad.float()
-                    shadow.grad = None
+    def _hidden(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        return self._shadow if self.bf16 else list(zip(self.weights[:-1], self.biases[:-1]))
 
-    def requires_grad_(self, requires_grad: bool = True):
-        super().requires_grad_(requires_grad)
-        for ws, bs in self._shadow:
-            ws.requires_grad_(requires_grad)
-            bs.requires_grad_(requires_grad)
-        return self
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """The networks' output (differentiable by autograd in fp32; training steps use
+        :meth:`forward_cached` and :meth:`backward` instead)."""
+        return self.forward_cached(x)[0]
 
-    def forward(self, x: torch.Tensor, detached: bool = False) -> torch.Tensor:
-        """``detached``: gradients flow to ``x`` only, never to the weights."""
+    def forward_cached(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """Output and the input of every layer (what :meth:`backward` needs)."""
         if x.dim() == 2:
             x = x.unsqueeze(0).expand(self.n, -1, -1)
-        hidden = self._shadow if self.bf16 else list(zip(self.weights[:-1], self.biases[:-1]))
-        last_w, last_b = self.weights[-1], self.biases[-1]
-        if detached:
-            hidden = [(w.detach(), b.detach()) for w, b in hidden]
-            last_w, last_b = last_w.detach(), last_b.detach()
         if self.bf16:
             x = x.to(torch.bfloat16)
-        for w, b in hidden:
-            x = torch.relu(torch.baddbmm(b, x, w))
-        return torch.baddbmm(last_b, x.float(), last_w)  # fp32 last layer
+        inputs = []
+        for w, b in self._hidden():
+            inputs.append(x)
+            x = torch.relu_(torch.baddbmm(b, x, w))
+        x = x.float() if self.bf16 else x
+        inputs.append(x)
+        return torch.baddbmm(self.biases[-1], x, self.weights[-1]), inputs  # fp32 last layer
+
+    def backward(self, inputs: list[torch.Tensor], grad_out: torch.Tensor,
+                 weight_grads: bool = True, input_columns: slice | None = None
+                 ) -> torch.Tensor | None:
+        """Backpropagate ``grad_out`` (n, B, out) through the layers whose ``inputs``
+        :meth:`forward_cached` returned: with ``weight_grads`` set the fp32 masters' ``.grad``;
+        with ``input_columns`` return the gradient in those input columns, summed over the
+        members (B, cols)."""
+        weights = [w for w, _ in self._hidden()] + [self.weights[-1]]
+        masters = list(zip(self.weights, self.biases))
+        grad = grad_out
+        for layer in range(len(weights) - 1, -1, -1):
+            x = inputs[layer]
+            if grad.dtype != x.dtype:
+                grad = grad.to(x.dtype)  # from the fp32 last layer into the bf16 hidden layers
+            if weight_grads:
+                w_grad = torch.bmm(x.transpose(1, 2), grad)
+                b_grad = grad.sum(dim=1, keepdim=True)
+                masters[layer][0].grad = w_grad.float() if w_grad.dtype != torch.float32 else w_grad
+                masters[layer][1].grad = b_grad.float() if b_grad.dtype != torch.float32 else b_grad
+            if layer == 0:
+                if input_columns is None:
+                    return None
+                w = weights[0][:, input_columns, :]
+                return torch.bmm(grad, w.transpose(1, 2)).float().sum(dim=0)
+            grad = torch.bmm(grad, weights[layer].transpose(1, 2))  # d input of this layer
+            grad = torch.ops.aten.threshold_backward(grad, x, 0.0)  # x: the ReLU's output
+        return None
 
 
 def alpha_loss_grad(log_alpha: torch.Tensor, logp: torch.Tensor, target_entropy: float
@@ -117,11 +139,26 @@ def alpha_loss_grad(log_alpha: torch.Tensor, logp: torch.Tensor, target_entropy:
         return -(log_alpha.exp() * (logp.detach() + target_entropy).mean())
 
 
-def _clear_grads(optimizer: torch.optim.Optimizer) -> None:
-    """``optimizer.zero_grad()`` (set to None) without its per-call bookkeeping."""
-    for group in optimizer.param_groups:
-        for p in group["params"]:
-            p.grad = None
+def adam_step(optimizer: torch.optim.Adam) -> None:
+    """``optimizer.step()`` for a one-group, fused, plain Adam, as one call of the same fused
+    kernel on the optimiser's own state, without ``Optimizer.step``'s per-call bookkeeping (its
+    first step, which creates the state, is the optimiser's own)."""
+    group = optimizer.param_groups[0]
+    params = group["params"]
+    plain = len(optimizer.param_groups) == 1 and group.get("fused") and not (
+        group["amsgrad"] or group["maximize"] or group.get("decoupled_weight_decay"))
+    if not (plain and optimizer.state and hasattr(torch, "_fused_adam_")):
+        optimizer.step()
+        return
+    states = [optimizer.state[p] for p in params]
+    steps = [st["step"] for st in states]
+    torch._foreach_add_(steps, 1)
+    beta1, beta2 = group["betas"]
+    torch._fused_adam_(params, [p.grad for p in params], [st["exp_avg"] for st in states],
+                       [st["exp_avg_sq"] for st in states], [], steps, amsgrad=False,
+                       lr=group["lr"], beta1=beta1, beta2=beta2,
+                       weight_decay=group["weight_decay"], eps=group["eps"], maximize=False,
+                       grad_scale=None, found_inf=None)
 
 
 class _FastSACPolicy(Policy):
@@ -209,67 +246,112 @@ class FastSAC(Agent):
 
     # ------------------------------------------------------------------ networks
     def _act(self, s: torch.Tensor, log_prob: bool = True):
-        out = self.actor(s)
-        mu, log_std = out[0], out[1]
+        mu, log_std = self.actor(s).unbind(0)
         log_std = log_std.clamp(self.cfg.log_std_min, self.cfg.log_std_max)
         noise = torch.randn_like(mu)
-        raw = mu + log_std.exp() * noise  # reparametrised sample, as Normal.rsample
-        a = torch.tanh(raw)
+        a = torch.tanh(mu + log_std.exp() * noise)  # reparametrised sample, as Normal.rsample
         action = a * self._scale + self._centre
         if not log_prob:
             return action, None
-        # Normal(mu, std).log_prob(raw) = -noise^2/2 - log std - log(2 pi)/2, then the tanh Jacobian
-        logp = (-0.5 * noise.pow(2) - log_std - _HALF_LOG_2PI).sum(dim=1) \
-            - torch.log(1.0 - a.pow(2) + 1e-6).sum(dim=1)
-        return action, logp
+        return action, self._log_prob(noise, log_std, a)
 
     @staticmethod
-    def _q(net: BatchedMLP, s: torch.Tensor, a: torch.Tensor, detached: bool = False
-           ) -> torch.Tensor:
-        return net(torch.cat([s, a], dim=1), detached).squeeze(-1)  # (2, B), fp32
+    def _log_prob(noise: torch.Tensor, log_std: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        # Normal(mu, std).log_prob(raw) = -noise^2/2 - log std - log(2 pi)/2, then the tanh Jacobian
+        return (-0.5 * noise.pow(2) - log_std - _HALF_LOG_2PI).sum(dim=1) \
+            - torch.log(1.0 - a.pow(2) + 1e-6).sum(dim=1)
+
+    @staticmethod
+    def _q(net: BatchedMLP, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        return net(torch.cat([s, a], dim=1)).squeeze(-1)  # (2, B), fp32
 
     def _alpha(self, s: torch.Tensor) -> torch.Tensor:
         return s[:, -1] if self.per_sample_temperature else self.log_alpha.exp()
+
+    # ------------------------------------------------------------------ gradients
+    def _actor_gradients(self, s: torch.Tensor, noise: torch.Tensor,
+                         batch_actions: torch.Tensor | None = None):
+        """MushroomRL's actor loss ``mean(alpha * log pi(a|s) - min(Q0, Q1)(s, a))`` for the
+        reparametrised ``a`` of ``noise``; sets the actor's gradients (never the critics'),
+        returns (loss, log pi, evaluated). With ``batch_actions`` the critics are evaluated on
+        (s, batch_actions) in the same forward pass (the critic step's, whose weights the actor
+        step does not change), returned as ``evaluated`` for :meth:`_critic_gradients`.
+        The chain rule, written out:
+        a = tanh(u), u = mu + exp(l) * noise, l = clamp(raw log-std), action = a * scale + centre;
+        d loss/d log pi = alpha / B, d loss/d Q_min = -1 / B (to the critic that is the min);
+        d log pi/d a = 2a / (1 - a^2 + 1e-6), d a/d u = 1 - a^2, d log pi/d l = -1."""
+        out, cache = self.actor.forward_cached(s)
+        mu, raw_log_std = out[0], out[1]
+        lo, hi = self.cfg.log_std_min, self.cfg.log_std_max
+        log_std = raw_log_std.clamp(lo, hi)
+        std = log_std.exp()
+        a = torch.tanh(mu + std * noise)
+        logp = self._log_prob(noise, log_std, a)
+        x = torch.cat([s, a * self._scale + self._centre], 1)
+        batch = s.shape[0]
+        if batch_actions is not None:
+            x = torch.cat([x, torch.cat([s, batch_actions], 1)], 0)
+        q_all, q_cache = self.critic.forward_cached(x)
+        evaluated = None
+        if batch_actions is not None:  # rows [B, 2B) belong to the critic step
+            evaluated = (q_all[:, batch:], [t[:, batch:] for t in q_cache])
+            q_all, q_cache = q_all[:, :batch], [t[:, :batch] for t in q_cache]
+        q, which = q_all.squeeze(-1).min(dim=0)
+        alpha = self._alpha(s)
+        loss = (alpha * logp - q).mean()
+        g_q = torch.zeros_like(q_all).scatter_(0, which.view(1, -1, 1), -1.0 / batch)
+        g_action = self.critic.backward(q_cache, g_q, weight_grads=False,
+                                        input_columns=slice(s.shape[1], None))
+        g_logp = (alpha / batch).reshape(-1, 1)  # (1, 1) or (B, 1)
+        one_minus = 1.0 - a.pow(2)
+        g_u = (g_action * self._scale + g_logp * 2.0 * a / (one_minus + 1e-6)) * one_minus
+        g_log_std = (g_u * noise * std - g_logp) * ((raw_log_std >= lo) & (raw_log_std <= hi))
+        self.actor.backward(cache, torch.stack([g_u, g_log_std]))
+        return loss, logp, evaluated
+
+    def _critic_gradients(self, s: torch.Tensor, a: torch.Tensor, target: torch.Tensor,
+                          evaluated=None) -> torch.Tensor:
+        """Sum of the two critics' MSE losses towards ``target``; sets their gradients
+        (d loss/d Q_i = 2 (Q_i - target) / B), returns the sum. ``evaluated``: the critics'
+        forward pass on (s, a), if :meth:`_actor_gradients` made it."""
+        q_all, cache = evaluated or self.critic.forward_cached(torch.cat([s, a], dim=1))
+        diff = q_all.squeeze(-1) - target
+        self.critic.backward(cache, (2.0 / s.shape[0] * diff).unsqueeze(-1))
+        return diff.pow(2).mean(dim=1).sum()
 
     # ------------------------------------------------------------------ learning
     def fit(self, dataset, **info):
         self._store(dataset)
         if self.replay_size < self.cfg.initial_replay_size:
             return
+        with torch.no_grad():  # every gradient is written out: no autograd graph
+            self._update()
+
+    def _update(self) -> None:
         idx = np.random.randint(self.replay_size, size=self.cfg.batch_size)
         s, a, r, ss, ab = (torch.as_tensor(self.replay[k][idx]) for k in ("s", "a", "r", "ss", "ab"))
-        losses = {}
+        losses, evaluated = {}, None
         if self.replay_size > self.cfg.warmup_transitions:
-            a_new, logp = self._act(s)
-            # MushroomRL discards the critics' weight gradients of this loss: never compute them
-            q = self._q(self.critic, s, a_new, detached=True).min(dim=0).values
-            actor_loss = (self._alpha(s).detach() * logp - q).mean()
-            _clear_grads(self.actor_optim)
-            actor_loss.backward()
-            self.actor.sync_grads()
-            self.actor_optim.step()
+            noise = torch.randn(s.shape[0], self._dims[1])
+            actor_loss, logp, evaluated = self._actor_gradients(s, noise, batch_actions=a)
+            adam_step(self.actor_optim)
             self.actor.refresh()
-            losses["actor_loss"] = float(actor_loss.detach())
+            losses["actor_loss"] = float(actor_loss)
             if not self.per_sample_temperature:
                 self.log_alpha.grad = alpha_loss_grad(self.log_alpha, logp, self.target_entropy)
-                self.alpha_optim.step()
-        with torch.no_grad():
-            a_next, logp_next = self._act(ss)
-            q_next = self._q(self.target_critic, ss, a_next).min(dim=0).values
-            q_next = (q_next - self._alpha(ss) * logp_next) * (1 - ab)
-            target = r + self.mdp_info.gamma * q_next
-        q = self._q(self.critic, s, a)
-        critic_loss = F.mse_loss(q[0], target) + F.mse_loss(q[1], target)  # one backward, two critics
-        _clear_grads(self.critic_optim)
-        critic_loss.backward()
-        self.critic.sync_grads()
-        self.critic_optim.step()
+                adam_step(self.alpha_optim)
+        a_next, logp_next = self._act(ss)
+        q_next = self._q(self.target_critic, ss, a_next).min(dim=0).values
+        q_next = (q_next - self._alpha(ss) * logp_next) * (1 - ab)
+        target = r + self.mdp_info.gamma * q_next
+        critic_loss = self._critic_gradients(s, a, target, evaluated)  # one backward, two critics
+        adam_step(self.critic_optim)
         self.critic.refresh()
-        with torch.no_grad():  # Polyak, fp32 masters: target += tau (critic - target)
-            torch._foreach_lerp_(list(self.target_critic.parameters()),
-                                 list(self.critic.parameters()), self.cfg.tau)
+        # Polyak, fp32 masters: target += tau (critic - target)
+        torch._foreach_lerp_(list(self.target_critic.parameters()),
+                             list(self.critic.parameters()), self.cfg.tau)
         self.target_critic.refresh()
-        losses["critic_loss"] = float(critic_loss.detach()) / 2
+        losses["critic_loss"] = float(critic_loss) / 2
         self.last_losses = losses
 
     def _store(self, dataset) -> None:

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 from mushroom_rl.core import MDPInfo
 from mushroom_rl.utils.spaces import Box
 
@@ -33,26 +34,137 @@ def test_batched_critic_equals_two_separate_networks_and_their_gradients():
         assert torch.allclose(net.body[0].weight.grad, fused.weights[0].grad[i].T, atol=1e-6)
 
 
+def autograd_grads(net: BatchedMLP, x: torch.Tensor, grad_out: torch.Tensor):
+    """Reference: autograd through the fp32 forward pass."""
+    x = x.clone().requires_grad_(True)
+    (net(x) * grad_out).sum().backward()
+    grads = [p.grad.clone() for p in net.parameters()]
+    net.zero_grad(set_to_none=True)
+    return grads, x.grad
+
+
+def test_written_out_backward_equals_autograd():
+    torch.manual_seed(0)
+    net = BatchedMLP(2, [5, 16, 12, 3])
+    x, grad_out = torch.randn(7, 5), torch.randn(2, 7, 3)
+    ref_grads, ref_x = autograd_grads(net, x, grad_out)
+    with torch.no_grad():
+        out, cache = net.forward_cached(x)
+        g_cols = net.backward(cache, grad_out, input_columns=slice(3, None))
+    assert torch.allclose(out, net(x))
+    for p, ref in zip(net.parameters(), ref_grads):
+        assert p.grad.shape == ref.shape and torch.allclose(p.grad, ref, atol=1e-6)
+    assert torch.allclose(g_cols, ref_x[:, 3:], atol=1e-6)  # summed over the two members
+
+
 def test_bf16_shadows_carry_gradients_to_fp32_masters():
     torch.manual_seed(0)
-    net = BatchedMLP(2, [5, 32, 1])
-    ref = BatchedMLP(2, [5, 32, 1])
+    net = BatchedMLP(2, [5, 32, 32, 1])
+    ref = BatchedMLP(2, [5, 32, 32, 1])
     ref.load_state_dict(net.state_dict())
     net.set_bf16(True)
-    x = torch.randn(64, 5)
-    y_bf16, y_ref = net(x), ref(x)
-    assert y_bf16.dtype == torch.float32 and net._shadow[0][0].dtype == torch.bfloat16
-    assert torch.allclose(y_bf16, y_ref, atol=0.05)
-    y_bf16.sum().backward()
-    y_ref.sum().backward()
-    net.sync_grads()
-    for p, q in zip(net.parameters(), ref.parameters()):
+    x, grad_out = torch.randn(64, 5), torch.rand(2, 64, 1) + 0.5  # same-sign: no cancellation
+    ref_grads, _ = autograd_grads(ref, x, grad_out)
+    with torch.no_grad():
+        out, cache = net.forward_cached(x)
+        g_x = net.backward(cache, grad_out, input_columns=slice(0, None))
+    assert out.dtype == torch.float32 and net._shadow[0][0].dtype == torch.bfloat16
+    assert torch.allclose(out, ref(x), atol=0.05)
+    for p, q in zip(net.parameters(), ref_grads):
         assert p.dtype == torch.float32 and p.grad.dtype == torch.float32
-        assert (p.grad - q.grad).norm() / q.grad.norm() < 0.03  # bf16: ~3 significant digits
+        assert (p.grad - q).norm() / q.norm() < 0.05  # bf16: ~3 significant digits
+    # exactly what autograd computes through the same bf16 hidden layers and fp32 last layer
+    hidden = [(w.detach().bfloat16().requires_grad_(), b.detach().bfloat16().requires_grad_())
+              for w, b in zip(ref.weights[:-1], ref.biases[:-1])]
+    x = x.clone().requires_grad_(True)
+    h = x.unsqueeze(0).expand(2, -1, -1).bfloat16()
+    for w, b in hidden:
+        h = torch.relu(torch.baddbmm(b, h, w))
+    (torch.baddbmm(ref.biases[-1], h.float(), ref.weights[-1]) * grad_out).sum().backward()
+    bf16_autograd = [w.grad for w, _ in hidden] + [ref.weights[-1].grad] + \
+        [b.grad for _, b in hidden] + [ref.biases[-1].grad]
+    for p, q in zip(net.parameters(), bf16_autograd):
+        assert torch.equal(p.grad, q.float())
+    assert torch.equal(g_x, x.grad)
     with torch.no_grad():
         net.weights[0].add_(1.0)
     net.refresh()
     assert torch.allclose(net._shadow[0][0].float(), net.weights[0], atol=0.05)
+
+
+@pytest.mark.parametrize("per_sample_temperature", [False, True])
+def test_actor_and_critic_gradients_equal_autograd_of_the_sac_losses(per_sample_temperature):
+    torch.manual_seed(3)
+    info = MDPInfo(Box(-np.ones(4), np.ones(4)), Box(-2 * np.ones(2), np.ones(2)), 0.9, 5)
+    cfg = SACConfig(hidden=(16, 16), log_std_min=-0.5, log_std_max=0.3)  # some clamped
+    agent = FastSAC(info, cfg, per_sample_temperature=per_sample_temperature)
+    with torch.no_grad():
+        agent.log_alpha.fill_(-0.4)
+        agent.actor.biases[-1][1].add_(torch.tensor([-1.0, 1.0]))  # push log-stds past the bounds
+    s, noise = torch.rand(32, 4) + 0.05, torch.randn(32, 2)
+    # reference: the losses as MushroomRL's SAC writes them, differentiated by autograd
+    mu, log_std = agent.actor(s).unbind(0)
+    assert (log_std < cfg.log_std_min).any() and (log_std > cfg.log_std_max).any()
+    dist = torch.distributions.Normal(mu, log_std.clamp(cfg.log_std_min, cfg.log_std_max).exp())
+    raw = dist.mean + dist.stddev * noise
+    a = torch.tanh(raw)
+    logp = dist.log_prob(raw).sum(1) - torch.log(1 - a.pow(2) + 1e-6).sum(1)
+    action = a * agent._scale + agent._centre
+    q = agent.critic(torch.cat([s, action], 1)).squeeze(-1).min(0).values
+    alpha = s[:, -1] if per_sample_temperature else agent.log_alpha.exp().detach()
+    ref_loss = (alpha * logp - q).mean()
+    ref_loss.backward()
+    ref_actor = [p.grad.clone() for p in agent.actor.parameters()]
+    agent.actor.zero_grad(set_to_none=True)
+    agent.critic.zero_grad(set_to_none=True)
+    with torch.no_grad():
+        loss, my_logp, _ = agent._actor_gradients(s, noise)
+    assert torch.allclose(loss, ref_loss.detach()) and torch.allclose(my_logp, logp.detach())
+    for p, ref in zip(agent.actor.parameters(), ref_actor):
+        assert torch.allclose(p.grad, ref, atol=1e-6, rtol=1e-4)
+    assert all(p.grad is None for p in agent.critic.parameters())  # never the critics'
+    # the critic step: both MSE losses towards one target
+    a_batch, target = torch.rand(32, 2) * 3 - 2, torch.randn(32)
+    q_all = agent.critic(torch.cat([s, a_batch], 1)).squeeze(-1)
+    ref_loss = F.mse_loss(q_all[0], target) + F.mse_loss(q_all[1], target)
+    ref_loss.backward()
+    ref_critic = [p.grad.clone() for p in agent.critic.parameters()]
+    with torch.no_grad():
+        loss = agent._critic_gradients(s, a_batch, target)
+    assert torch.allclose(loss, ref_loss.detach())
+    for p, ref in zip(agent.critic.parameters(), ref_critic):
+        assert torch.allclose(p.grad, ref, atol=1e-6, rtol=1e-4)
+    # the same, with (s, a_batch) evaluated in the actor step's critic forward pass
+    agent.critic.zero_grad(set_to_none=True)
+    with torch.no_grad():
+        *_, evaluated = agent._actor_gradients(s, noise, batch_actions=a_batch)
+    assert all(p.grad is None for p in agent.critic.parameters())
+    for p, ref in zip(agent.actor.parameters(), ref_actor):
+        assert torch.allclose(p.grad, ref, atol=1e-6, rtol=1e-4)
+    with torch.no_grad():
+        loss = agent._critic_gradients(s, a_batch, target, evaluated)
+    assert torch.allclose(loss, ref_loss.detach())
+    for p, ref in zip(agent.critic.parameters(), ref_critic):
+        assert torch.allclose(p.grad, ref, atol=1e-6, rtol=1e-4)
+
+
+def test_adam_step_equals_the_optimiser_step():
+    from agents.fast_sac import adam_step
+    torch.manual_seed(0)
+    params = [torch.nn.Parameter(torch.randn(3, 4)), torch.nn.Parameter(torch.randn(4))]
+    twins = [torch.nn.Parameter(p.detach().clone()) for p in params]
+    ours = torch.optim.Adam(params, lr=1e-2, fused=True)
+    theirs = torch.optim.Adam(twins, lr=1e-2, fused=True)
+    for _ in range(4):
+        grads = [torch.randn_like(p) for p in params]
+        for p, q, g in zip(params, twins, grads):
+            p.grad, q.grad = g.clone(), g.clone()
+        adam_step(ours)
+        theirs.step()
+        for p, q in zip(params, twins):
+            assert torch.equal(p, q)
+    assert all(torch.equal(ours.state[p]["step"], theirs.state[q]["step"])
+               for p, q in zip(params, twins))
 
 
 def bandit_info():

@@ -48,9 +48,12 @@ class _MeanPolicy(Policy):
         self._add_save_attr(_gaussian="mushroom")
 
     def draw_action(self, state: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
+        with torch.inference_mode():
             s = torch.as_tensor(np.asarray(state), dtype=torch.float32)
-            mu, _ = self._gaussian.get_mean_and_chol(s)
+            if hasattr(self._gaussian, "mean_t"):  # the network alone, no covariance factor
+                mu = self._gaussian.mean_t(s)
+            else:
+                mu, _ = self._gaussian.get_mean_and_chol(s)
         return mu.numpy().astype(np.float64)
 
     def reset(self) -> None:

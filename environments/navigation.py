@@ -193,6 +193,7 @@ class Go1Navigation(Go1Locomotion):
         info: dict[str, Any] = {
             "nav_terms": terms, "adversary_reward": adversary_reward(state, cfg, 1.0 / self.k),
             "reached": reached, "hit_obstacle": state.hit_obstacle, "hit_wall": state.hit_wall,
+            "hit_moving_obstacle": self._sensors[:, self._hit_obstacle_adr[0]] > 0,
             "fell": fell, "timeout": timeout, "distance": distance,
             "success": self.reached_ever & ~self.collided_ever & ~fell,
             "position": state.position, "obstacle_y": self.obstacle_y.copy(),

@@ -59,8 +59,8 @@ def evaluate_protagonist(protagonist: Agent, adversary: Agent,
     core = TwoAgentCore(protagonist, adversary, env)
     core.temperature = cfg.temperature
     return [{"episode": i, "success": r.success, "reached": r.reached, "collided": r.collided,
-             "fell": r.fell, "timeout": r.timeout, "length": r.length,
-             "return": r.protagonist_return}
+             "collided_with": r.collided_with, "fell": r.fell, "timeout": r.timeout,
+             "length": r.length, "return": r.protagonist_return}
             for i, r in enumerate(core.run(n_episodes=cfg.episodes))]
 
 

@@ -37,6 +37,9 @@ class EpisodeRecord:
     phase: str = ""
     reward_terms: dict[str, float] = dataclasses.field(default_factory=dict)
     """The episode's sum of each named reward term of the protagonist (Table 4)."""
+    collided_with: str = ""
+    """What the first collision hit: ``moving_obstacle``, ``static_obstacle`` or ``wall``
+    (several at once: the first of these); empty without a collision."""
     trajectory: dict[str, list] | None = None
 
 
@@ -58,7 +61,7 @@ class TwoAgentCore(Core):
         self._state = self._with_temperature(self.mdp.reset())
         self._episode_steps = 0
         self._returns = {"protagonist": 0.0, "adversary": 0.0, "discounted": 0.0}
-        self._flags = {"reached": False, "collided": False}
+        self._flags = {"reached": False, "collided": False, "collided_with": ""}
         self._terms = np.zeros(len(self.mdp.TERM_COLUMNS[1]))
         self._trajectory: dict[str, list] | None = None
 
@@ -117,7 +120,10 @@ class TwoAgentCore(Core):
         self._terms += [info[prefix + name] for name in names]
         self._episode_steps += 1
         self._flags["reached"] |= bool(info["reached"])
-        self._flags["collided"] |= bool(info["hit_obstacle"] or info["hit_wall"])
+        if not self._flags["collided"] and (info["hit_obstacle"] or info["hit_wall"]):
+            self._flags["collided"] = True
+            self._flags["collided_with"] = ("moving_obstacle" if info["hit_moving_obstacle"] else
+                                            "static_obstacle" if info["hit_obstacle"] else "wall")
         if self._trajectory is not None:
             self._trajectory["position"].append(np.asarray(info["position"]).tolist())
             self._trajectory["obstacle_y"].append(float(info["obstacle_y"]))
@@ -134,7 +140,7 @@ class TwoAgentCore(Core):
         fell = bool(info["fell"])
         return EpisodeRecord(
             success=bool(info["success"]), reached=self._flags["reached"],
-            collided=self._flags["collided"], fell=fell,
+            collided=self._flags["collided"], collided_with=self._flags["collided_with"], fell=fell,
             timeout=not (fell or self._flags["reached"] or self._flags["collided"]),
             length=self._episode_steps, protagonist_return=self._returns["protagonist"],
             adversary_return=self._returns["adversary"],

@@ -23,6 +23,8 @@ PAPER = {"static": (0.0, 0.0), "random": (0.0, 0.0), "rarl": (0.13, 0.01), "hiqa
 
 OUTCOMES = ("reached", "collided", "fell", "timeout")
 """Episode outcomes pooled over the seeds' benchmark episodes (a second, diagnostic table)."""
+COLLISIONS = ("moving_obstacle", "static_obstacle", "wall")
+"""What the first collision hit (a third table, for episodes evaluated with that record)."""
 
 
 def bootstrap_ci(values: np.ndarray, n: int = 10_000, seed: int = 0) -> tuple[float, float]:
@@ -46,7 +48,11 @@ def summarise(group: Path) -> dict[str, dict]:
                         "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0,
                         "ci95": [lo, hi], "paper": PAPER[method],
                         "outcomes": {k: float(np.mean([bool(e[k]) for e in episodes]))
-                                     for k in OUTCOMES}}
+                                     for k in OUTCOMES},
+                        "collided_with": ({k: float(np.mean([e["collided_with"] == k
+                                                             for e in episodes]))
+                                           for k in COLLISIONS}
+                                          if all("collided_with" in e for e in episodes) else None)}
     if not rows:
         raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)")
     return rows
@@ -68,6 +74,13 @@ def markdown(rows: dict[str, dict], experiment: str) -> str:
         if m in rows:
             lines.append(f"| {LABELS[m]} | " + " | ".join(
                 f"{rows[m]['outcomes'][k]:.2f}" for k in OUTCOMES) + " |")
+    hit = [m for m in METHOD_ORDER if m in rows and rows[m]["collided_with"] is not None]
+    if hit:
+        lines += ["", "What the collisions hit first (fraction of episodes)", "",
+                  "| Algorithm | " + " | ".join(k.replace("_", " ") for k in COLLISIONS) + " |",
+                  "|---" * (1 + len(COLLISIONS)) + "|"]
+        lines += [f"| {LABELS[m]} | " + " | ".join(
+            f"{rows[m]['collided_with'][k]:.2f}" for k in COLLISIONS) + " |" for m in hit]
     return "\n".join(lines) + "\n"
 
 

@@ -85,7 +85,7 @@ def test_obstacle_pushed_into_robot_is_a_contact_collision():
         hits.append(info["hit_obstacle"])
         if absorbing:
             break
-    assert any(hits) and absorbing and not info["hit_wall"]
+    assert any(hits) and absorbing and not info["hit_wall"] and info["hit_moving_obstacle"]
     # the boxes' edges met between ~0.45 s and ~0.7 s: geometry, not a distance threshold
     assert 20 <= len(hits) <= 40
     assert not info["success"]
@@ -100,6 +100,7 @@ def test_walking_into_a_wall_and_reaching_the_target():
         _, _, _, info = env.step(np.concatenate([np.zeros(12), [0.0]]))
         place_robot(env, env._qpos[0, 0] + 0.01, 0.0)  # scripted push towards the wall
         hit_wall |= bool(info["hit_wall"])
+        assert not info["hit_moving_obstacle"]
     assert hit_wall
     env.reset()
     place_robot(env, *env.target[0])

@@ -71,10 +71,12 @@ def test_success_needs_reach_without_collision_or_fall():
 
 def episodes(rate: float, n: int = 10) -> list[dict]:
     """n benchmark episodes: the first rate*n reach the target; of the others, alternately one
-    collides and one times out."""
+    collides and one times out; the collisions hit alternately a wall and the moving obstacle."""
     wins = round(rate * n)
+    hit = lambda j: "" if j < 0 or j % 2 else ("wall" if j % 4 == 0 else "moving_obstacle")  # noqa
     return [{"success": i < wins, "reached": i < wins, "collided": i >= wins and (i - wins) % 2 == 0,
-             "fell": False, "timeout": i >= wins and (i - wins) % 2 == 1} for i in range(n)]
+             "collided_with": hit(i - wins), "fell": False,
+             "timeout": i >= wins and (i - wins) % 2 == 1} for i in range(n)]
 
 
 def make_results(root: Path, rates: dict[str, list[float]], iterations: int = 4) -> Path:
@@ -111,6 +113,11 @@ def test_table_numbers_by_hand(tmp_path):
     assert table["hiqarl"]["outcomes"] == pytest.approx(
         {"reached": 0.4, "collided": 0.3, "fell": 0.0, "timeout": 0.3})
     assert "| Hi-QARL (ours) | 0.40 | 0.30 | 0.00 | 0.30 |" in md
+    # collisions: failures 8, 6, 4 give walls at j = 0, 4 / 0, 4 / 0 and the moving obstacle at
+    # j = 2, 6 / 2 / 2: 5 and 4 of 30 episodes
+    assert table["hiqarl"]["collided_with"] == pytest.approx(
+        {"moving_obstacle": 4 / 30, "static_obstacle": 0.0, "wall": 5 / 30})
+    assert "| Hi-QARL (ours) | 0.13 | 0.00 | 0.17 |" in md
     assert r"$0.40\pm0.20$" in (tmp_path / "out" / "table.tex").read_text()
 
 

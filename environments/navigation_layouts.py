@@ -132,18 +132,24 @@ LAYOUTS: dict[str, Layout] = {
         target=Region(2.7, 3.3, -1.2, 1.2),
         moving_obstacle_x=0.0, moving_obstacle_y=(-1.5, 1.5),
         moving_obstacle_half=(0.25, 0.4, 0.3)),
-    # A different, larger maze: a 10 m x 5 m room with two inner walls forcing an S-shaped path,
-    # the moving obstacle between them and static boxes placed at random each episode.
+    # The benchmark (paper section 5): a different, larger 10 m x 5 m room with the moving
+    # obstacle half way and two static boxes placed at random each episode. The paper names the
+    # static boxes as what differs from training; the protagonist sees obstacle boxes (the
+    # vector to the nearest one) but no walls, so the benchmark adds no inner walls.
     "benchmark": Layout(
-        name="benchmark",
-        walls=_room(-5.0, 5.0, -2.5, 2.5) + (Box2D(-1.8, 1.6, 0.05, 0.9),
-                                             Box2D(1.8, -1.6, 0.05, 0.9)),
+        name="benchmark", walls=_room(-5.0, 5.0, -2.5, 2.5),
         start=Region(-4.3, -3.7, -1.5, 1.5), start_yaw=(-np.pi / 4, np.pi / 4),
         target=Region(3.7, 4.3, -1.5, 1.5),
         moving_obstacle_x=0.0, moving_obstacle_y=(-2.0, 2.0),
         moving_obstacle_half=(0.25, 0.4, 0.3),
         static_region=Region(-3.4, 3.4, -2.2, 2.2), n_static=2, max_static=4),
 }
+# The first benchmark, kept for comparison: the same room with two inner walls forcing an S-shaped
+# path. Protagonists cannot see walls: two thirds of all benchmark episodes of the `quick` runs
+# ended on one of them (README).
+LAYOUTS["benchmark_walls"] = dataclasses.replace(
+    LAYOUTS["benchmark"], name="benchmark_walls",
+    walls=LAYOUTS["benchmark"].walls + (Box2D(-1.8, 1.6, 0.05, 0.9), Box2D(1.8, -1.6, 0.05, 0.9)))
 
 
 def get_layout(name: str, n_static: int | None = None) -> Layout:

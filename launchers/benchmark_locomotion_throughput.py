@@ -73,8 +73,10 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=64, help="control steps per env per round")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--policy", default=None, help="a policy folder (default: a fresh PPO agent)")
+    parser.add_argument("--policy-threads", type=int, default=1,
+                        help="torch threads of the policy call (the physics threads are idle then)")
     args = parser.parse_args()
-    torch.set_num_threads(1)
+    torch.set_num_threads(args.policy_threads)
     env = Go1Locomotion(n_envs=args.n_envs, seed=0)
     agent = (LocomotionPolicy.load(args.policy) if args.policy
              else build_ppo_agent(env.info, PPOConfig()))
@@ -89,6 +91,7 @@ def main() -> None:
         phys.append(p)
         ratios.append(c / p)
     print(f"environments: {args.n_envs}, physics threads: {default_threads()}, "
+          f"policy threads: {args.policy_threads}, "
           f"substeps/control step: {env.cfg.sim.n_substeps}, rounds: {args.rounds}")
     print(f"collection with policy : {statistics.median(coll):9.0f} control steps/s "
           f"(rounds: {', '.join(f'{x:.0f}' for x in coll)})")

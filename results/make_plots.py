@@ -49,7 +49,8 @@ def figure(group: Path, key: str, out_dir: Path) -> list[Path]:
         if values.size == 0:
             continue
         mean, std = np.nanmean(values, axis=0), np.nanstd(values, axis=0)
-        ax.plot(x, mean, label=f"{LABELS[method]} ({len(values)} seeds)")
+        n = len(values)
+        ax.plot(x, mean, label=f"{LABELS[method]} ({n} seed{'' if n == 1 else 's'})")
         ax.fill_between(x, mean - std, mean + std, alpha=0.25)
         plotted = True
     if not plotted:

@@ -145,8 +145,8 @@ LAYOUTS: dict[str, Layout] = {
         static_region=Region(-3.4, 3.4, -2.2, 2.2), n_static=2, max_static=4),
 }
 # The first benchmark, kept for comparison: the same room with two inner walls forcing an S-shaped
-# path. Protagonists cannot see walls: two thirds of all benchmark episodes of the `quick` runs
-# ended on one of them (README).
+# path. Protagonists cannot see walls: 70 % of the benchmark episodes of the `quick` runs
+# ended on a wall (README).
 LAYOUTS["benchmark_walls"] = dataclasses.replace(
     LAYOUTS["benchmark"], name="benchmark_walls",
     walls=LAYOUTS["benchmark"].walls + (Box2D(-1.8, 1.6, 0.05, 0.9), Box2D(1.8, -1.6, 0.05, 0.9)))

@@ -119,8 +119,8 @@ class BatchedMLP(nn.Module):
             if weight_grads:
                 w_grad = torch.bmm(x.transpose(1, 2), grad)
                 b_grad = grad.sum(dim=1, keepdim=True)
-                masters[layer][0].grad = w_grad.float() if w_grad.dtype != torch.float32 else w_grad
-                masters[layer][1].grad = b_grad.float() if b_grad.dtype != torch.float32 else b_grad
+                masters[layer][0].grad = w_grad.float()  # a no-op in fp32
+                masters[layer][1].grad = b_grad.float()
             if layer == 0:
                 if input_columns is None:
                     return None
@@ -246,14 +246,20 @@ class FastSAC(Agent):
 
     # ------------------------------------------------------------------ networks
     def _act(self, s: torch.Tensor, log_prob: bool = True):
-        mu, log_std = self.actor(s).unbind(0)
-        log_std = log_std.clamp(self.cfg.log_std_min, self.cfg.log_std_max)
+        mu, raw_log_std = self.actor(s).unbind(0)
         noise = torch.randn_like(mu)
-        a = torch.tanh(mu + log_std.exp() * noise)  # reparametrised sample, as Normal.rsample
+        a, log_std, _ = self._squash(mu, raw_log_std, noise)
         action = a * self._scale + self._centre
         if not log_prob:
             return action, None
         return action, self._log_prob(noise, log_std, a)
+
+    def _squash(self, mu: torch.Tensor, raw_log_std: torch.Tensor, noise: torch.Tensor):
+        """The tanh of the reparametrised sample (as Normal.rsample), the clamped log-std and
+        its exp."""
+        log_std = raw_log_std.clamp(self.cfg.log_std_min, self.cfg.log_std_max)
+        std = log_std.exp()
+        return torch.tanh(mu + std * noise), log_std, std
 
     @staticmethod
     def _log_prob(noise: torch.Tensor, log_std: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
@@ -282,10 +288,7 @@ class FastSAC(Agent):
         d log pi/d a = 2a / (1 - a^2 + 1e-6), d a/d u = 1 - a^2, d log pi/d l = -1."""
         out, cache = self.actor.forward_cached(s)
         mu, raw_log_std = out[0], out[1]
-        lo, hi = self.cfg.log_std_min, self.cfg.log_std_max
-        log_std = raw_log_std.clamp(lo, hi)
-        std = log_std.exp()
-        a = torch.tanh(mu + std * noise)
+        a, log_std, std = self._squash(mu, raw_log_std, noise)
         logp = self._log_prob(noise, log_std, a)
         x = torch.cat([s, a * self._scale + self._centre], 1)
         batch = s.shape[0]
@@ -305,7 +308,8 @@ class FastSAC(Agent):
         g_logp = (alpha / batch).reshape(-1, 1)  # (1, 1) or (B, 1)
         one_minus = 1.0 - a.pow(2)
         g_u = (g_action * self._scale + g_logp * 2.0 * a / (one_minus + 1e-6)) * one_minus
-        g_log_std = (g_u * noise * std - g_logp) * ((raw_log_std >= lo) & (raw_log_std <= hi))
+        inside = (raw_log_std >= self.cfg.log_std_min) & (raw_log_std <= self.cfg.log_std_max)
+        g_log_std = (g_u * noise * std - g_logp) * inside  # the clamp passes gradient inside
         self.actor.backward(cache, torch.stack([g_u, g_log_std]))
         return loss, logp, evaluated
 

@@ -50,6 +50,8 @@ class _MeanPolicy(Policy):
     def draw_action(self, state: np.ndarray) -> np.ndarray:
         with torch.inference_mode():
             s = torch.as_tensor(np.asarray(state), dtype=torch.float32)
+            # nn.Linear's pass, not MLP.act: navigation calls this with 1 row, where MKL's
+            # transposed-weight kernel rounds differently (committed results stay bit-exact)
             if hasattr(self._gaussian, "mean_t"):  # the network alone, no covariance factor
                 mu = self._gaussian.mean_t(s)
             else:
@@ -89,22 +91,7 @@ class LocomotionPolicy(Agent):
     @classmethod
     def load(cls, directory: str | Path) -> "LocomotionPolicy":
         """Load a policy folder; a missing or damaged file raises :class:`CheckpointError`."""
-        directory = Path(directory)
-        policy_path, config_path = directory / POLICY_FILE, directory / CONFIG_FILE
-        for path in (policy_path, config_path):
-            if not path.is_file():
-                raise CheckpointError(f"locomotion policy folder {directory} lacks {path.name} "
-                                      f"(expected {POLICY_FILE} and {CONFIG_FILE})")
-        try:
-            env_cfg = from_dict(LocomotionEnvConfig, json.loads(config_path.read_text()))
-        except (ValueError, ConfigError) as err:
-            raise CheckpointError(f"{config_path} is not a locomotion config: {err}") from err
-        try:
-            agent = agent_from_bytes(policy_path.read_bytes())
-        except Exception as err:  # zipfile / pickle / torch errors of a corrupt file
-            raise CheckpointError(f"{policy_path} is corrupt or not a MushroomRL agent: "
-                                  f"{type(err).__name__}: {err}") from err
-        return cls(agent, env_cfg)
+        return cls(*load_trained_agent(directory))
 
     def check_compatible(self, sim: Go1SimConfig, commands: CommandRange | None = None) -> None:
         """Refuse deployment with other simulation options or a wider command range."""
@@ -117,3 +104,25 @@ class LocomotionPolicy(Agent):
         if commands is not None and not self.env_config.commands.contains(commands):
             raise ConfigError(f"command range {commands} exceeds the range the locomotion policy "
                               f"was trained for {self.env_config.commands}")
+
+
+def load_trained_agent(directory: str | Path) -> tuple[Agent, LocomotionEnvConfig]:
+    """The PPO agent of a policy folder as trained (stochastic policy, normaliser still
+    learning) and its environment config; a missing or damaged file raises
+    :class:`CheckpointError`."""
+    directory = Path(directory)
+    policy_path, config_path = directory / POLICY_FILE, directory / CONFIG_FILE
+    for path in (policy_path, config_path):
+        if not path.is_file():
+            raise CheckpointError(f"locomotion policy folder {directory} lacks {path.name} "
+                                  f"(expected {POLICY_FILE} and {CONFIG_FILE})")
+    try:
+        env_cfg = from_dict(LocomotionEnvConfig, json.loads(config_path.read_text()))
+    except (ValueError, ConfigError) as err:
+        raise CheckpointError(f"{config_path} is not a locomotion config: {err}") from err
+    try:
+        agent = agent_from_bytes(policy_path.read_bytes())
+    except Exception as err:  # zipfile / pickle / torch errors of a corrupt file
+        raise CheckpointError(f"{policy_path} is corrupt or not a MushroomRL agent: "
+                              f"{type(err).__name__}: {err}") from err
+    return agent, env_cfg

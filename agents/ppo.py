@@ -84,8 +84,11 @@ class DiagonalGaussianTorchPolicy(GaussianTorchPolicy):
         return self._mu.model.network(state)
 
     def draw_action(self, state):
+        """A sampled action; the mean comes from the network's acting pass (``MLP.act``)."""
+        network = self._mu.model.network
+        s = torch.as_tensor(np.asarray(state), dtype=torch.float32)
         with torch.inference_mode():
-            mu = self.mean_t(torch.as_tensor(np.asarray(state), dtype=torch.float32))
+            mu = network.act(s) if hasattr(network, "act") else network(s)
             action = mu + torch.exp(self._log_sigma) * torch.randn_like(mu)
         return action.numpy()
 

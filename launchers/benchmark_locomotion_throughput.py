@@ -21,7 +21,7 @@ import time
 import numpy as np
 import torch
 
-from agents.locomotion_policy import LocomotionPolicy
+from agents.locomotion_policy import load_trained_agent
 from agents.ppo import PPOConfig, build_ppo_agent
 from environments.locomotion import Go1Locomotion, default_threads
 from hiqarl.vector_core import VectorCore
@@ -72,13 +72,15 @@ def main() -> None:
     parser.add_argument("--n-envs", type=int, default=64)
     parser.add_argument("--steps", type=int, default=64, help="control steps per env per round")
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--policy", default=None, help="a policy folder (default: a fresh PPO agent)")
+    parser.add_argument("--policy", default=None,
+                        help="a policy folder whose trained PPO agent collects (default: a fresh one)")
     parser.add_argument("--policy-threads", type=int, default=1,
                         help="torch threads of the policy call (the physics threads are idle then)")
     args = parser.parse_args()
     torch.set_num_threads(args.policy_threads)
     env = Go1Locomotion(n_envs=args.n_envs, seed=0)
-    agent = (LocomotionPolicy.load(args.policy) if args.policy
+    # training collects with the stochastic PPO policy: a folder's trained one, or a fresh one
+    agent = (load_trained_agent(args.policy)[0] if args.policy
              else build_ppo_agent(env.info, PPOConfig()))
     core = VectorCore(agent, env)
     collection(core, env, 8)  # warm-up

@@ -159,3 +159,28 @@ def test_a_finished_run_can_be_extended_to_a_larger_budget(tmp_path):
     summary = LocomotionTrainer(longer, tmp_path, extend=True).train(quiet=True)
     assert summary["iterations"] == 4
     assert [int(r["iteration"]) for r in read_log(tmp_path / "log.csv")] == [1, 2, 3, 4]
+
+
+def test_acting_pass_equals_forward_and_follows_optimiser_steps():
+    """MLP.act (transposed weight copies) gives forward's actions, and never stale ones."""
+    import pickle
+
+    from agents.networks import MLP
+    torch.manual_seed(0)
+    net = MLP((57,), (12,), hidden=(256, 256, 128), activation="relu")
+    x = torch.randn(64, 57)
+    with torch.no_grad():
+        assert torch.equal(net.act(x), net(x))
+        assert torch.allclose(net.act(x[:3]), net(x[:3]), atol=1e-6)  # small batches: MKL rounding
+    before = net.act(x).clone()
+    opt = torch.optim.Adam(net.parameters(), lr=1e-2)
+    net(x).square().sum().backward()
+    opt.step()
+    with torch.no_grad():
+        after = net.act(x)
+        assert not torch.equal(after, before) and torch.equal(after, net(x))
+        net.load_state_dict(MLP((57,), (12,), hidden=(256, 256, 128), activation="relu").state_dict())
+        assert torch.equal(net.act(x), net(x))
+    copy = pickle.loads(pickle.dumps(net))
+    assert copy._acting is None  # the copies are derived, never saved
+    assert torch.equal(copy.act(x), net.act(x))

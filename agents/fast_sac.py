@@ -17,7 +17,13 @@ on ``alpha * log pi - min(Q0, Q1)`` and one temperature step; then one critic st
   rule through the tanh-Gaussian), so an update builds no autograd graph; tests check every
   gradient against autograd;
 * with ``bf16=True`` the hidden layers run on bfloat16 copies of the weights (fast on AMX CPUs),
-  while the last layers, the master weights, the Adam state and the Polyak update stay in fp32.
+  while the last layers, the master weights, the Adam state and the Polyak update stay in fp32;
+* with ``compile=True`` the two tensor regions of an update (the actor step's forward and
+  backward passes; the soft target and the critic step's) run through ``torch.compile``, which
+  fuses their small element-wise operations (and bf16's slow eager casts) into a few kernels.
+  The noise is drawn outside them, so a compiled agent draws the same random numbers as an
+  eager one and its parameters stay within rounding of the eager agent's (tested); compiling
+  takes a few seconds on the first update and needs a C++ compiler.
 
 With ``per_sample_temperature`` the temperature is not learned but read from the last entry of
 each sample's observation (Hi-QARL's adversary), as :class:`agents.sac.TemperatureSAC` does.
@@ -109,26 +115,39 @@ class BatchedMLP(nn.Module):
         :meth:`forward_cached` returned: with ``weight_grads`` set the fp32 masters' ``.grad``;
         with ``input_columns`` return the gradient in those input columns, summed over the
         members (B, cols)."""
+        grads, g_input = self.gradients(inputs, grad_out, weight_grads, input_columns)
+        if grads is not None:
+            self.set_grads(grads)
+        return g_input
+
+    def gradients(self, inputs: list[torch.Tensor], grad_out: torch.Tensor,
+                  weight_grads: bool = True, input_columns: slice | None = None):
+        """:meth:`backward` without side effects: the fp32 (weight, bias) gradient of every
+        layer (or None) and the input-column gradient (or None)."""
         weights = [w for w, _ in self._hidden()] + [self.weights[-1]]
-        masters = list(zip(self.weights, self.biases))
+        grads: list[tuple[torch.Tensor, torch.Tensor]] = []
         grad = grad_out
         for layer in range(len(weights) - 1, -1, -1):
             x = inputs[layer]
             if grad.dtype != x.dtype:
                 grad = grad.to(x.dtype)  # from the fp32 last layer into the bf16 hidden layers
             if weight_grads:
-                w_grad = torch.bmm(x.transpose(1, 2), grad)
-                b_grad = grad.sum(dim=1, keepdim=True)
-                masters[layer][0].grad = w_grad.float()  # a no-op in fp32
-                masters[layer][1].grad = b_grad.float()
+                grads.append((torch.bmm(x.transpose(1, 2), grad).float(),  # a no-op in fp32
+                              grad.sum(dim=1, keepdim=True).float()))
             if layer == 0:
-                if input_columns is None:
-                    return None
-                w = weights[0][:, input_columns, :]
-                return torch.bmm(grad, w.transpose(1, 2)).float().sum(dim=0)
+                break
             grad = torch.bmm(grad, weights[layer].transpose(1, 2))  # d input of this layer
             grad = torch.ops.aten.threshold_backward(grad, x, 0.0)  # x: the ReLU's output
-        return None
+        g_input = None
+        if input_columns is not None:
+            w = weights[0][:, input_columns, :]
+            g_input = torch.bmm(grad, w.transpose(1, 2)).float().sum(dim=0)
+        return (grads[::-1] if weight_grads else None), g_input
+
+    def set_grads(self, grads: list[tuple[torch.Tensor, torch.Tensor]]) -> None:
+        """Write :meth:`gradients`' output into the fp32 masters' ``.grad``."""
+        for w, b, (g_w, g_b) in zip(self.weights, self.biases, grads):
+            w.grad, b.grad = g_w, g_b
 
 
 def alpha_loss_grad(log_alpha: torch.Tensor, logp: torch.Tensor, target_entropy: float
@@ -161,6 +180,31 @@ def adam_step(optimizer: torch.optim.Adam) -> None:
                        grad_scale=None, found_inf=None)
 
 
+def _explain_compile_failures(compiled):
+    """``compiled``, whose compilation failures say which option to turn off."""
+    def call(*args):
+        try:
+            return compiled(*args)
+        except torch._dynamo.exc.BackendCompilerFailed as err:
+            raise RuntimeError("FastSAC(compile=True): torch.compile could not build its CPU "
+                               "kernels (it needs a C++ compiler, e.g. g++); use "
+                               f"compile=False. Cause: {err}") from err
+    return call
+
+
+def _rebind(optimizer: torch.optim.Optimizer, params: list[torch.Tensor]) -> None:
+    """Make a one-group optimiser update ``params``, carrying each old parameter's state over
+    to the new one in the same position."""
+    group = optimizer.param_groups[0]
+    old = group["params"]
+    if len(optimizer.param_groups) != 1 or len(old) != len(params):
+        raise ValueError(f"cannot rebind an optimiser of {len(old)} parameters to {len(params)}")
+    state = {new: optimizer.state[p] for p, new in zip(old, params) if p in optimizer.state}
+    group["params"] = params
+    optimizer.state.clear()
+    optimizer.state.update(state)
+
+
 class _FastSACPolicy(Policy):
     """Tanh-squashed Gaussian over the batched actor (what ``draw_action`` uses)."""
 
@@ -183,8 +227,10 @@ class FastSAC(Agent):
     """See the module docstring; a MushroomRL ``Agent`` (``draw_action``, ``fit``, save/load)."""
 
     def __init__(self, mdp_info, cfg: SACConfig = SACConfig(), bf16: bool = False,
-                 per_sample_temperature: bool = False, target_entropy: float | None = None):
+                 per_sample_temperature: bool = False, target_entropy: float | None = None,
+                 compile: bool = False):
         cfg.validate()
+        self.compile = bool(compile)
         obs_dim = mdp_info.observation_space.shape[0]
         act_dim = mdp_info.action_space.shape[0]
         hidden = list(cfg.hidden)
@@ -208,7 +254,8 @@ class FastSAC(Agent):
         self._allocate_replay()
         self.last_losses: dict[str, float] = {}
         super().__init__(mdp_info, _FastSACPolicy(self))
-        self._add_save_attr(cfg="pickle", _dims="primitive", bf16="primitive", per_sample_temperature="primitive",
+        self._add_save_attr(cfg="pickle", _dims="primitive", bf16="primitive", compile="primitive",
+                            per_sample_temperature="primitive",
                             actor="torch", critic="torch", target_critic="torch",
                             actor_optim="torch", critic_optim="torch", log_alpha="torch",
                             alpha_optim="torch", target_entropy="primitive", _scale="torch",
@@ -231,6 +278,14 @@ class FastSAC(Agent):
 
     def _post_load(self):
         self.policy = _FastSACPolicy(self)
+        # the optimisers were saved apart from the networks: point them (and their Adam
+        # state) at the loaded parameters, or a loaded agent could not take a step
+        for optim, params in ((self.actor_optim, self.actor.parameters()),
+                              (self.critic_optim, self.critic.parameters()),
+                              (self.alpha_optim, [self.log_alpha])):
+            _rebind(optim, list(params))
+        self.compile = getattr(self, "compile", False)  # saves made before the option existed
+        self.__dict__.pop("_compiled", None)
         self._set_precision()
 
     def _set_precision(self) -> None:
@@ -245,9 +300,9 @@ class FastSAC(Agent):
         self.replay_size, self._replay_idx = 0, 0
 
     # ------------------------------------------------------------------ networks
-    def _act(self, s: torch.Tensor, log_prob: bool = True):
+    def _act(self, s: torch.Tensor, log_prob: bool = True, noise: torch.Tensor | None = None):
         mu, raw_log_std = self.actor(s).unbind(0)
-        noise = torch.randn_like(mu)
+        noise = torch.randn_like(mu) if noise is None else noise
         a, log_std, _ = self._squash(mu, raw_log_std, noise)
         action = a * self._scale + self._centre
         if not log_prob:
@@ -277,9 +332,16 @@ class FastSAC(Agent):
     # ------------------------------------------------------------------ gradients
     def _actor_gradients(self, s: torch.Tensor, noise: torch.Tensor,
                          batch_actions: torch.Tensor | None = None):
+        """:meth:`_actor_terms`, with the actor's gradients written into its ``.grad``."""
+        loss, logp, evaluated, grads = self._actor_terms(s, noise, batch_actions)
+        self.actor.set_grads(grads)
+        return loss, logp, evaluated
+
+    def _actor_terms(self, s: torch.Tensor, noise: torch.Tensor,
+                     batch_actions: torch.Tensor | None = None):
         """MushroomRL's actor loss ``mean(alpha * log pi(a|s) - min(Q0, Q1)(s, a))`` for the
-        reparametrised ``a`` of ``noise``; sets the actor's gradients (never the critics'),
-        returns (loss, log pi, evaluated). With ``batch_actions`` the critics are evaluated on
+        reparametrised ``a`` of ``noise``: returns (loss, log pi, evaluated, the actor's
+        gradients); the critics' weight gradients are never computed. With ``batch_actions`` the critics are evaluated on
         (s, batch_actions) in the same forward pass (the critic step's, whose weights the actor
         step does not change), returned as ``evaluated`` for :meth:`_critic_gradients`.
         The chain rule, written out:
@@ -310,18 +372,45 @@ class FastSAC(Agent):
         g_u = (g_action * self._scale + g_logp * 2.0 * a / (one_minus + 1e-6)) * one_minus
         inside = (raw_log_std >= self.cfg.log_std_min) & (raw_log_std <= self.cfg.log_std_max)
         g_log_std = (g_u * noise * std - g_logp) * inside  # the clamp passes gradient inside
-        self.actor.backward(cache, torch.stack([g_u, g_log_std]))
-        return loss, logp, evaluated
+        grads, _ = self.actor.gradients(cache, torch.stack([g_u, g_log_std]))
+        return loss, logp, evaluated, grads
 
     def _critic_gradients(self, s: torch.Tensor, a: torch.Tensor, target: torch.Tensor,
                           evaluated=None) -> torch.Tensor:
-        """Sum of the two critics' MSE losses towards ``target``; sets their gradients
-        (d loss/d Q_i = 2 (Q_i - target) / B), returns the sum. ``evaluated``: the critics'
-        forward pass on (s, a), if :meth:`_actor_gradients` made it."""
+        """:meth:`_critic_terms`, with the critics' gradients written into their ``.grad``."""
+        loss, grads = self._critic_terms(s, a, target, evaluated)
+        self.critic.set_grads(grads)
+        return loss
+
+    def _critic_terms(self, s: torch.Tensor, a: torch.Tensor, target: torch.Tensor,
+                      evaluated=None):
+        """Sum of the two critics' MSE losses towards ``target`` and their gradients
+        (d loss/d Q_i = 2 (Q_i - target) / B). ``evaluated``: the critics' forward pass on
+        (s, a), if :meth:`_actor_terms` made it."""
         q_all, cache = evaluated or self.critic.forward_cached(torch.cat([s, a], dim=1))
         diff = q_all.squeeze(-1) - target
-        self.critic.backward(cache, (2.0 / s.shape[0] * diff).unsqueeze(-1))
-        return diff.pow(2).mean(dim=1).sum()
+        grads, _ = self.critic.gradients(cache, (2.0 / s.shape[0] * diff).unsqueeze(-1))
+        return diff.pow(2).mean(dim=1).sum(), grads
+
+    def _critic_region(self, s, a, r, ss, ab, noise_next, evaluated=None):
+        """The critic step's tensor work: the soft target
+        ``r + gamma (1 - absorbing) (min target Q(s', a') - alpha log pi(a'|s'))`` with
+        ``a'`` drawn from ``noise_next``, then :meth:`_critic_terms`."""
+        a_next, logp_next = self._act(ss, noise=noise_next)
+        q_next = self._q(self.target_critic, ss, a_next).min(dim=0).values
+        q_next = (q_next - self._alpha(ss) * logp_next) * (1 - ab)
+        return self._critic_terms(s, a, r + self.mdp_info.gamma * q_next, evaluated)
+
+    def _region(self, name: str):
+        """``_actor_terms`` or ``_critic_region``, through ``torch.compile`` when asked for
+        (compiled once per agent and input structure, on first use; never saved)."""
+        fn = getattr(self, name)
+        if not self.compile:
+            return fn
+        compiled = self.__dict__.setdefault("_compiled", {})
+        if name not in compiled:
+            compiled[name] = _explain_compile_failures(torch.compile(fn, dynamic=False))
+        return compiled[name]
 
     # ------------------------------------------------------------------ learning
     def fit(self, dataset, **info):
@@ -337,18 +426,17 @@ class FastSAC(Agent):
         losses, evaluated = {}, None
         if self.replay_size > self.cfg.warmup_transitions:
             noise = torch.randn(s.shape[0], self._dims[1])
-            actor_loss, logp, evaluated = self._actor_gradients(s, noise, batch_actions=a)
+            actor_loss, logp, evaluated, grads = self._region("_actor_terms")(s, noise, a)
+            self.actor.set_grads(grads)
             adam_step(self.actor_optim)
             self.actor.refresh()
             losses["actor_loss"] = float(actor_loss)
             if not self.per_sample_temperature:
                 self.log_alpha.grad = alpha_loss_grad(self.log_alpha, logp, self.target_entropy)
                 adam_step(self.alpha_optim)
-        a_next, logp_next = self._act(ss)
-        q_next = self._q(self.target_critic, ss, a_next).min(dim=0).values
-        q_next = (q_next - self._alpha(ss) * logp_next) * (1 - ab)
-        target = r + self.mdp_info.gamma * q_next
-        critic_loss = self._critic_gradients(s, a, target, evaluated)  # one backward, two critics
+        noise_next = torch.randn(s.shape[0], self._dims[1])  # as _act's randn_like would draw
+        critic_loss, grads = self._region("_critic_region")(s, a, r, ss, ab, noise_next, evaluated)
+        self.critic.set_grads(grads)  # one backward pass for both critics
         adam_step(self.critic_optim)
         self.critic.refresh()
         # Polyak, fp32 masters: target += tau (critic - target)

@@ -4,8 +4,10 @@
 
 Identical networks (256x256 actor and twin critics, ReLU), batch 256, one torch thread, the same
 replay contents (random transitions of the navigation protagonist's size: 33 observations, 3
-actions); each ``fit`` call stores one transition and makes one update, as in training. Rounds
-alternate the variants; the printed ratios are medians of per-round ratios, measured in one run.
+actions); each ``fit`` call stores one transition and makes one update, as in training. FastSAC
+runs eager, with bf16, and with its update compiled by ``torch.compile`` (compiled during the
+untimed warm-up). Rounds alternate the variants; the printed ratios are medians of per-round
+ratios, measured in one run.
 """
 from __future__ import annotations
 
@@ -48,13 +50,15 @@ def main() -> None:
     rng = np.random.default_rng(0)
     fill = transitions(5000, obs, act, rng)
     agents = {"stock": build_sac(info, cfg), "fast": FastSAC(info, cfg),
-              "fast+bf16": FastSAC(info, cfg, bf16=True)}
+              "fast+bf16": FastSAC(info, cfg, bf16=True),
+              "fast+compile": FastSAC(info, cfg, compile=True),
+              "fast+bf16+compile": FastSAC(info, cfg, bf16=True, compile=True)}
     for agent in agents.values():
         if isinstance(agent, FastSAC):
             agent._store(fill)
         else:
             agent._replay_memory.add(fill)
-        rate(agent, transitions(20, obs, act, rng))  # warm-up
+        rate(agent, transitions(20, obs, act, rng))  # warm-up (and torch.compile's compilation)
     rates = {name: [] for name in agents}
     for _ in range(args.rounds):
         data = transitions(args.updates, obs, act, rng)
@@ -63,11 +67,11 @@ def main() -> None:
     print(f"SAC updates/s, batch 256, 256x256 networks, 1 thread, {args.rounds} rounds of "
           f"{args.updates} updates")
     for name, values in rates.items():
-        print(f"  {name:10s} {statistics.median(values):8.1f} updates/s "
+        print(f"  {name:17s} {statistics.median(values):8.1f} updates/s "
               f"(rounds: {', '.join(f'{v:.1f}' for v in values)})")
-    for name in ("fast", "fast+bf16"):
+    for name in [n for n in agents if n != "stock"]:
         ratios = [f / s for f, s in zip(rates[name], rates["stock"])]
-        print(f"ratio {name}/stock: {statistics.median(ratios):.2f} (target >= 2.5)")
+        print(f"ratio {name + '/stock:':24s} {statistics.median(ratios):.2f} (target >= 2.5)")
 
 
 if __name__ == "__main__":

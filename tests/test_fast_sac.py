@@ -192,7 +192,8 @@ def test_learns_a_one_step_task(bf16):
 
 def test_save_load_round_trip():
     torch.manual_seed(0)
-    agent = FastSAC(bandit_info(), SACConfig(batch_size=4, initial_replay_size=4, hidden=(8,)))
+    agent = FastSAC(bandit_info(), SACConfig(batch_size=4, initial_replay_size=4,
+                                             warmup_transitions=4, hidden=(8,)))
     for i in range(10):
         s = np.array([0.1 * i, 0.0])
         agent.fit([(s, np.array([0.2]), 1.0, s, False, False)])
@@ -206,6 +207,19 @@ def test_save_load_round_trip():
     assert np.array_equal(a, loaded.draw_action(np.zeros(2)))
     light = agent_from_bytes(agent_to_bytes(agent, full_save=False))
     assert light.replay_size == 0
+    # a loaded agent goes on learning exactly as the saved one (optimisers and their state
+    # follow the loaded parameters)
+    for learner in (agent, loaded):
+        torch.manual_seed(7)
+        np.random.seed(7)
+        for i in range(5):
+            s = np.array([0.0, 0.1 * i])
+            learner.fit([(s, np.array([-0.3]), 0.5, s, False, False)])
+    for net in ("actor", "critic", "target_critic"):
+        for p, q in zip(getattr(agent, net).parameters(), getattr(loaded, net).parameters()):
+            assert torch.equal(p, q)
+    assert torch.equal(agent.log_alpha, loaded.log_alpha)
+    assert not torch.equal(agent.log_alpha, torch.zeros(()))  # the temperature did move
 
 
 def test_per_sample_temperature_is_not_learned():
@@ -228,3 +242,33 @@ def test_written_out_temperature_gradient_equals_autograd():
     loss = -(log_alpha.exp() * (logp + (-3.0))).mean()  # MushroomRL SAC._update_alpha's loss
     loss.backward()
     assert torch.allclose(alpha_loss_grad(log_alpha.detach(), logp, -3.0), log_alpha.grad)
+
+
+@pytest.mark.parametrize("bf16", [False, True])
+def test_compiled_update_follows_the_eager_one(bf16):
+    """compile=True runs the same update through torch.compile: the same noise is drawn and
+    the parameters stay within rounding of the eager agent's, through the warm-up (critic
+    only) and the actor phase; a save/load keeps the option and compiles afresh."""
+    cfg = SACConfig(batch_size=32, initial_replay_size=16, warmup_transitions=24, hidden=(16, 16))
+    info = MDPInfo(Box(-np.ones(4), np.ones(4)), Box(-np.ones(2), np.ones(2)), 0.9, 5)
+    rng = np.random.default_rng(0)
+    data = [(rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 2), float(rng.standard_normal()),
+             rng.uniform(-1, 1, 4), bool(rng.random() < 0.1), False) for _ in range(40)]
+    params = []
+    for compile_ in (False, True):
+        torch.manual_seed(0)
+        np.random.seed(0)
+        agent = FastSAC(info, cfg, bf16=bf16, compile=compile_)
+        for sample in data:
+            agent.fit([sample])
+        params.append(torch.cat([p.detach().flatten() for net in (agent.actor, agent.critic)
+                                 for p in net.parameters()] + [agent.log_alpha.detach()[None]]))
+        params.append(torch.randn(3))  # the random stream was drawn the same way
+    assert torch.equal(params[1], params[3])
+    initial = torch.cat([p.detach().flatten() for net in (FastSAC(info, cfg).actor,) for p in net.parameters()])
+    assert not torch.allclose(params[0][:len(initial)], initial)  # it did learn something
+    assert torch.allclose(params[0], params[2], atol=1e-5, rtol=1e-4)
+    loaded = agent_from_bytes(agent_to_bytes(agent))
+    assert loaded.compile and "_compiled" not in loaded.__dict__
+    loaded.fit([data[0]])
+    assert set(loaded.__dict__["_compiled"]) == {"_actor_terms", "_critic_region"}

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import csv
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -17,11 +18,19 @@ class StoredRunsError(ValueError):
 
 
 def run_folders(group: Path) -> dict[str, list[Path]]:
-    """Run folders per method (sorted by seed) of one experiment."""
+    """Finished run folders (those with ``done.json``) per method, sorted by seed, of one
+    experiment; unfinished ones (still training, or stopped) are named on stderr and left out,
+    so that a table or a figure never mixes a partial training log in."""
     if not group.is_dir():
         raise StoredRunsError(f"{group} is not a results folder of an experiment")
-    out = {m: sorted((group / m).glob("seed-*"), key=lambda p: int(p.name.split("-")[1]))
-           for m in METHOD_ORDER if (group / m).is_dir()}
+    out = {}
+    for m in METHOD_ORDER:
+        runs = sorted((group / m).glob("seed-*"), key=lambda p: int(p.name.split("-")[1]))
+        for run in runs:
+            if not (run / "done.json").is_file():
+                print(f"leaving out {run}: not finished (no done.json)", file=sys.stderr)
+        if any((run / "done.json").is_file() for run in runs):
+            out[m] = [run for run in runs if (run / "done.json").is_file()]
     check_one_config(group, [r for runs in out.values() for r in runs])
     return out
 

@@ -92,6 +92,7 @@ def make_results(root: Path, rates: dict[str, list[float]], iterations: int = 4)
             rows += [f"{i},{0.1 * i + 0.01 * seed},{-0.5 * i},{0.05 / (i + 1)}"
                      for i in range(1, iterations + 1)]
             (run / "log.csv").write_text("\n".join(rows) + "\n")
+            (run / "done.json").write_text("{}")
     return group
 
 
@@ -119,6 +120,19 @@ def test_table_numbers_by_hand(tmp_path):
         {"moving_obstacle": 4 / 30, "static_obstacle": 0.0, "wall": 5 / 30})
     assert "| Hi-QARL (ours) | 0.13 | 0.00 | 0.17 |" in md
     assert r"$0.40\pm0.20$" in (tmp_path / "out" / "table.tex").read_text()
+
+
+def test_unfinished_runs_are_left_out_of_table_and_figures(tmp_path, capsys):
+    group = make_results(tmp_path, {"hiqarl": [0.2, 0.4], "rarl": [0.1]})
+    (group / "hiqarl" / "seed-1" / "done.json").unlink()  # still training
+    main = script("make_table.py")["main"]
+    assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
+                 "--output-dir", str(tmp_path / "out")]) == 0
+    table = json.loads((tmp_path / "out" / "table.json").read_text())
+    assert table["hiqarl"]["seeds"] == 1 and table["hiqarl"]["mean"] == pytest.approx(0.2)
+    assert "leaving out" in capsys.readouterr().err
+    from hiqarl.stored_runs import run_folders
+    assert [r.name for r in run_folders(group)["hiqarl"]] == ["seed-0"]
 
 
 def test_table_refuses_runs_of_different_configs(tmp_path, capsys):

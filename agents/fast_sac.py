@@ -330,20 +330,13 @@ class FastSAC(Agent):
         return s[:, -1] if self.per_sample_temperature else self.log_alpha.exp()
 
     # ------------------------------------------------------------------ gradients
-    def _actor_gradients(self, s: torch.Tensor, noise: torch.Tensor,
-                         batch_actions: torch.Tensor | None = None):
-        """:meth:`_actor_terms`, with the actor's gradients written into its ``.grad``."""
-        loss, logp, evaluated, grads = self._actor_terms(s, noise, batch_actions)
-        self.actor.set_grads(grads)
-        return loss, logp, evaluated
-
     def _actor_terms(self, s: torch.Tensor, noise: torch.Tensor,
                      batch_actions: torch.Tensor | None = None):
         """MushroomRL's actor loss ``mean(alpha * log pi(a|s) - min(Q0, Q1)(s, a))`` for the
         reparametrised ``a`` of ``noise``: returns (loss, log pi, evaluated, the actor's
         gradients); the critics' weight gradients are never computed. With ``batch_actions`` the critics are evaluated on
         (s, batch_actions) in the same forward pass (the critic step's, whose weights the actor
-        step does not change), returned as ``evaluated`` for :meth:`_critic_gradients`.
+        step does not change), returned as ``evaluated`` for :meth:`_critic_terms`.
         The chain rule, written out:
         a = tanh(u), u = mu + exp(l) * noise, l = clamp(raw log-std), action = a * scale + centre;
         d loss/d log pi = alpha / B, d loss/d Q_min = -1 / B (to the critic that is the min);
@@ -374,13 +367,6 @@ class FastSAC(Agent):
         g_log_std = (g_u * noise * std - g_logp) * inside  # the clamp passes gradient inside
         grads, _ = self.actor.gradients(cache, torch.stack([g_u, g_log_std]))
         return loss, logp, evaluated, grads
-
-    def _critic_gradients(self, s: torch.Tensor, a: torch.Tensor, target: torch.Tensor,
-                          evaluated=None) -> torch.Tensor:
-        """:meth:`_critic_terms`, with the critics' gradients written into their ``.grad``."""
-        loss, grads = self._critic_terms(s, a, target, evaluated)
-        self.critic.set_grads(grads)
-        return loss
 
     def _critic_terms(self, s: torch.Tensor, a: torch.Tensor, target: torch.Tensor,
                       evaluated=None):

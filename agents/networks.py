@@ -51,13 +51,14 @@ class MLP(nn.Module):
         params = [p for m in self._linears() for p in (m.weight, m.bias)]
         key = tuple(p._version for p in params) + tuple(p.data_ptr() for p in params)
         if self._acting is None or self._acting[0] != key:
+            activations = [m for m in self.body if not isinstance(m, nn.Linear)] + [None]
             with torch.no_grad():
-                layers = [(m.weight.detach().t().contiguous(), m.bias.detach()) for m in self._linears()]
+                layers = [(m.weight.detach().t().contiguous(), m.bias.detach(), activation)
+                          for m, activation in zip(self._linears(), activations)]
             self._acting = (key, layers)
-        activations = [m for m in self.body if not isinstance(m, nn.Linear)] + [None]
         with torch.inference_mode():
             x = state.float()
-            for (weight_t, bias), activation in zip(self._acting[1], activations):
+            for weight_t, bias, activation in self._acting[1]:
                 x = torch.addmm(bias, x, weight_t)
                 if activation is not None:
                     x = activation(x)

@@ -26,11 +26,11 @@ def run_folders(group: Path) -> dict[str, list[Path]]:
     out = {}
     for m in METHOD_ORDER:
         runs = sorted((group / m).glob("seed-*"), key=lambda p: int(p.name.split("-")[1]))
-        for run in runs:
-            if not (run / "done.json").is_file():
-                print(f"leaving out {run}: not finished (no done.json)", file=sys.stderr)
-        if any((run / "done.json").is_file() for run in runs):
-            out[m] = [run for run in runs if (run / "done.json").is_file()]
+        finished = [run for run in runs if (run / "done.json").is_file()]
+        for run in sorted(set(runs) - set(finished)):
+            print(f"leaving out {run}: not finished (no done.json)", file=sys.stderr)
+        if finished:
+            out[m] = finished
     check_one_config(group, [r for runs in out.values() for r in runs])
     return out
 

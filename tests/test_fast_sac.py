@@ -118,7 +118,8 @@ def test_actor_and_critic_gradients_equal_autograd_of_the_sac_losses(per_sample_
     agent.actor.zero_grad(set_to_none=True)
     agent.critic.zero_grad(set_to_none=True)
     with torch.no_grad():
-        loss, my_logp, _ = agent._actor_gradients(s, noise)
+        loss, my_logp, _, grads = agent._actor_terms(s, noise)
+        agent.actor.set_grads(grads)
     assert torch.allclose(loss, ref_loss.detach()) and torch.allclose(my_logp, logp.detach())
     for p, ref in zip(agent.actor.parameters(), ref_actor):
         assert torch.allclose(p.grad, ref, atol=1e-6, rtol=1e-4)
@@ -130,19 +131,22 @@ def test_actor_and_critic_gradients_equal_autograd_of_the_sac_losses(per_sample_
     ref_loss.backward()
     ref_critic = [p.grad.clone() for p in agent.critic.parameters()]
     with torch.no_grad():
-        loss = agent._critic_gradients(s, a_batch, target)
+        loss, grads = agent._critic_terms(s, a_batch, target)
+        agent.critic.set_grads(grads)
     assert torch.allclose(loss, ref_loss.detach())
     for p, ref in zip(agent.critic.parameters(), ref_critic):
         assert torch.allclose(p.grad, ref, atol=1e-6, rtol=1e-4)
     # the same, with (s, a_batch) evaluated in the actor step's critic forward pass
     agent.critic.zero_grad(set_to_none=True)
     with torch.no_grad():
-        *_, evaluated = agent._actor_gradients(s, noise, batch_actions=a_batch)
+        *_, evaluated, grads = agent._actor_terms(s, noise, batch_actions=a_batch)
+        agent.actor.set_grads(grads)
     assert all(p.grad is None for p in agent.critic.parameters())
     for p, ref in zip(agent.actor.parameters(), ref_actor):
         assert torch.allclose(p.grad, ref, atol=1e-6, rtol=1e-4)
     with torch.no_grad():
-        loss = agent._critic_gradients(s, a_batch, target, evaluated)
+        loss, grads = agent._critic_terms(s, a_batch, target, evaluated)
+        agent.critic.set_grads(grads)
     assert torch.allclose(loss, ref_loss.detach())
     for p, ref in zip(agent.critic.parameters(), ref_critic):
         assert torch.allclose(p.grad, ref, atol=1e-6, rtol=1e-4)
@@ -254,20 +258,24 @@ def test_compiled_update_follows_the_eager_one(bf16):
     rng = np.random.default_rng(0)
     data = [(rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 2), float(rng.standard_normal()),
              rng.uniform(-1, 1, 4), bool(rng.random() < 0.1), False) for _ in range(40)]
-    params = []
+
+    def flat(agent):
+        return torch.cat([p.detach().flatten() for net in (agent.actor, agent.critic)
+                          for p in net.parameters()] + [agent.log_alpha.detach()[None]])
+
+    params, streams = [], []
     for compile_ in (False, True):
         torch.manual_seed(0)
         np.random.seed(0)
         agent = FastSAC(info, cfg, bf16=bf16, compile=compile_)
+        initial = flat(agent)
         for sample in data:
             agent.fit([sample])
-        params.append(torch.cat([p.detach().flatten() for net in (agent.actor, agent.critic)
-                                 for p in net.parameters()] + [agent.log_alpha.detach()[None]]))
-        params.append(torch.randn(3))  # the random stream was drawn the same way
-    assert torch.equal(params[1], params[3])
-    initial = torch.cat([p.detach().flatten() for net in (FastSAC(info, cfg).actor,) for p in net.parameters()])
-    assert not torch.allclose(params[0][:len(initial)], initial)  # it did learn something
-    assert torch.allclose(params[0], params[2], atol=1e-5, rtol=1e-4)
+        params.append(flat(agent))
+        streams.append(torch.randn(3))  # the random stream was drawn the same way
+    assert torch.equal(streams[0], streams[1])
+    assert not torch.allclose(params[1], initial)  # it did learn something
+    assert torch.allclose(params[0], params[1], atol=1e-5, rtol=1e-4)
     loaded = agent_from_bytes(agent_to_bytes(agent))
     assert loaded.compile and "_compiled" not in loaded.__dict__
     loaded.fit([data[0]])

@@ -24,7 +24,11 @@ class BatchObservationNormalizer(Serializable):
 
     def update(self, batch: np.ndarray) -> None:
         batch = np.atleast_2d(batch)
-        b_mean, b_var, b_count = batch.mean(axis=0), batch.var(axis=0), batch.shape[0]
+        b_count = batch.shape[0]
+        # batch.mean(axis=0) and batch.var(axis=0), bit for bit, with one reduction fewer
+        b_mean = np.add.reduce(batch, axis=0) / b_count
+        centred = batch - b_mean
+        b_var = np.add.reduce(np.multiply(centred, centred, out=centred), axis=0) / b_count
         delta = b_mean - self.mean
         total = self.count + b_count
         self.mean = self.mean + delta * b_count / total

@@ -35,8 +35,13 @@ class LocoState:
     joint_high: np.ndarray     # (12,)
 
 
+def _row_norm(x: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(x, axis=1)`` bit for bit, without its dispatch (called every step)."""
+    return np.sqrt(np.add.reduce(x * x, axis=1))
+
+
 def tracking_lin_vel(s: LocoState, cfg: RewardConfig) -> np.ndarray:
-    err = np.linalg.norm(s.lin_vel[:, :2] - s.command[:, :2], axis=1)
+    err = _row_norm(s.lin_vel[:, :2] - s.command[:, :2])
     return np.exp(-err / cfg.sigma_xy)
 
 
@@ -53,7 +58,7 @@ def self_collision(s: LocoState, cfg: RewardConfig) -> np.ndarray:
 
 
 def joint_limit(s: LocoState, cfg: RewardConfig) -> np.ndarray:
-    return np.sum((s.joint_pos > s.joint_high) | (s.joint_pos < s.joint_low), axis=1).astype(np.float64)
+    return ((s.joint_pos > s.joint_high) | (s.joint_pos < s.joint_low)).sum(axis=1, dtype=np.float64)
 
 
 def orientation(s: LocoState, cfg: RewardConfig) -> np.ndarray:
@@ -83,7 +88,7 @@ def action_rate(s: LocoState, cfg: RewardConfig) -> np.ndarray:
 def feet_air_time(s: LocoState, cfg: RewardConfig) -> np.ndarray:
     # Resolves the table's sign: rewards swings longer than the target at touch-down (legged_gym).
     rew = np.sum((s.air_time - cfg.air_time_target) * s.first_contact, axis=1)
-    moving = np.linalg.norm(s.command[:, :2], axis=1) > cfg.min_command_for_air_time
+    moving = _row_norm(s.command[:, :2]) > cfg.min_command_for_air_time
     return rew * moving
 
 

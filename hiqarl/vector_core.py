@@ -59,7 +59,7 @@ class VectorCore(Core):
             self._reset_envs(None)
         n = self.n_envs
         horizon = self.mdp.info.horizon
-        buf: dict[str, np.ndarray] = {}
+        buf: dict[str, np.ndarray] = {}  # (n_envs, T, ...) per key, allocated at the first step
         for t in range(steps_per_env):
             states = self._states
             actions = np.asarray(self.agent.draw_action(states)).reshape(n, -1)
@@ -68,11 +68,12 @@ class VectorCore(Core):
             self._ep_steps += 1
             self._ep_return += rewards
             last = absorbing | (self._ep_steps >= horizon)
-            for key, value in (("s", states), ("a", actions), ("r", rewards),
-                               ("ss", next_states), ("ab", absorbing), ("last", last)):
-                _store(buf, key, t, value, steps_per_env)
-            for key, value in info.items():
-                _store(buf, "info_" + key, t, value, steps_per_env)
+            step = {"s": states, "a": actions, "r": rewards, "ss": next_states, "ab": absorbing,
+                    "last": last, **{"info_" + key: value for key, value in info.items()}}
+            if t == 0:
+                buf = {key: _buffer(value, steps_per_env) for key, value in step.items()}
+            for key, value in step.items():
+                buf[key][:, t] = value
             self._states = next_states
             if last.any():
                 self._finish_episodes(last, absorbing)
@@ -161,9 +162,7 @@ class VectorCore(Core):
         self._states = None
 
 
-def _store(buf: dict[str, np.ndarray], key: str, t: int, value, steps_per_env: int) -> None:
-    """Write step ``t`` of a batched value into its (n_envs, T, ...) buffer."""
+def _buffer(value, steps_per_env: int) -> np.ndarray:
+    """An empty (n_envs, T, ...) buffer for a batched per-step value."""
     value = np.asarray(value)
-    if key not in buf:
-        buf[key] = np.empty((value.shape[0], steps_per_env) + value.shape[1:], dtype=value.dtype)
-    buf[key][:, t] = value
+    return np.empty((value.shape[0], steps_per_env) + value.shape[1:], dtype=value.dtype)

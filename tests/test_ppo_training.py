@@ -161,16 +161,24 @@ def test_a_finished_run_can_be_extended_to_a_larger_budget(tmp_path):
     assert [int(r["iteration"]) for r in read_log(tmp_path / "log.csv")] == [1, 2, 3, 4]
 
 
-def test_acting_pass_equals_forward_and_follows_optimiser_steps():
-    """MLP.act (transposed weight copies) gives forward's actions, and never stale ones."""
+@pytest.mark.parametrize("packed", [True, False], ids=["mkl-packed", "addmm"])
+def test_acting_pass_equals_forward_and_follows_optimiser_steps(packed, monkeypatch):
+    """MLP.act (packed or transposed weights) gives forward's actions, and never stale ones."""
     import pickle
 
+    import agents.networks
     from agents.networks import MLP
+    if packed and not agents.networks.MKL_PACKED_GEMM:
+        pytest.skip("this torch build has no MKL packed GEMM")
+    monkeypatch.setattr(agents.networks, "MKL_PACKED_GEMM", packed)
     torch.manual_seed(0)
     net = MLP((57,), (12,), hidden=(256, 256, 128), activation="relu")
     x = torch.randn(64, 57)
     with torch.no_grad():
         assert torch.equal(net.act(x), net(x))
+        assert torch.equal(net.act(x[:20]), net(x[:20]))  # weights prepared for each batch size
+        assert torch.equal(net.act(x), net(x))
+        assert torch.equal(net.act(x[0]), net(x[0]))  # one unbatched state
         assert torch.allclose(net.act(x[:3]), net(x[:3]), atol=1e-6)  # small batches: MKL rounding
     before = net.act(x).clone()
     opt = torch.optim.Adam(net.parameters(), lr=1e-2)
@@ -184,3 +192,30 @@ def test_acting_pass_equals_forward_and_follows_optimiser_steps():
     copy = pickle.loads(pickle.dumps(net))
     assert copy._acting is None  # the copies are derived, never saved
     assert torch.equal(copy.act(x), net.act(x))
+
+
+def test_observation_normaliser_matches_hand_values_and_merges_exactly():
+    """One update worked out by hand; batched updates equal the statistics of all data."""
+    from agents.observation_normalizer import BatchObservationNormalizer
+    norm = BatchObservationNormalizer(1, clip=5.0, eps=1e-4)
+    out = norm(np.array([[1.0], [3.0]]))
+    # batch mean 2, var 1, count 2 merged into mean 0, var 1, count 1e-4 (Chan et al.)
+    total = 2.0001
+    assert norm.count == pytest.approx(total)
+    assert norm.mean[0] == pytest.approx(2 * 2 / total, rel=1e-12)
+    var = (1e-4 * 1 + 2 * 1 + 2 ** 2 * 1e-4 * 2 / total) / total
+    assert norm.var[0] == pytest.approx(var, rel=1e-12)
+    assert out[:, 0] == pytest.approx((np.array([1.0, 3.0]) - 2 * 2 / total) / np.sqrt(var + 1e-8))
+    assert norm.normalize(np.array([[1e6]]))[0, 0] == 5.0  # clipped
+
+    rng = np.random.default_rng(0)
+    data = rng.normal(3.0, 2.0, size=(640, 57)) * rng.uniform(0.1, 10, 57)
+    norm = BatchObservationNormalizer(57, eps=1e-12)
+    for chunk in np.split(data, 10):
+        norm(chunk)
+    assert np.allclose(norm.mean, data.mean(axis=0), rtol=1e-9)
+    assert np.allclose(norm.var, data.var(axis=0), rtol=1e-9)
+    norm.learning = False  # frozen for deployment: normalises, never updates
+    mean = norm.mean.copy()
+    norm(data[:5] + 100)
+    assert np.array_equal(norm.mean, mean)

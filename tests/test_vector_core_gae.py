@@ -102,3 +102,23 @@ def test_evaluate_runs_whole_episodes():
     lengths = np.diff(np.flatnonzero([True] + [d[5] for d in dataset]) )
     assert len(lengths) == 4 and list(lengths) == [2, 3, 4, 2]
     assert len(info["tag"]) == len(dataset)
+
+
+def test_throughput_benchmark_replays_the_collections_physics():
+    """The benchmark's physics-only half replays exactly the physics calls the collection made:
+    each replayed call ends where the collection's next call started (pushes change qvel only,
+    and no episode ends in 5 steps from a standing start)."""
+    from agents.ppo import PPOConfig, build_ppo_agent
+    from environments.locomotion import Go1Locomotion
+    from launchers.benchmark_locomotion_throughput import collection, measure, physics_only
+
+    env = Go1Locomotion(n_envs=3, seed=0)
+    core = VectorCore(build_ppo_agent(env.info, PPOConfig()), env)
+    rate, records = collection(core, env, 5)
+    assert rate > 0 and len(records) == 5
+    qpos = env.batch.bind("qpos")
+    for k in range(len(records) - 1):
+        physics_only(env, records[k:k + 1])
+        assert np.array_equal(qpos, records[k + 1][0])
+    m = measure(n_envs=2, steps=3, rounds=2, policy=None)
+    assert len(m["ratio"]) == 2 and all(0 < r for r in m["ratio"])

@@ -161,24 +161,18 @@ def test_a_finished_run_can_be_extended_to_a_larger_budget(tmp_path):
     assert [int(r["iteration"]) for r in read_log(tmp_path / "log.csv")] == [1, 2, 3, 4]
 
 
-@pytest.mark.parametrize("packed", [True, False], ids=["mkl-packed", "addmm"])
-def test_acting_pass_equals_forward_and_follows_optimiser_steps(packed, monkeypatch):
-    """MLP.act (packed or transposed weights) gives forward's actions, and never stale ones."""
+def test_acting_pass_equals_forward_and_follows_optimiser_steps():
+    """MLP.act (transposed weight copies) gives forward's actions, and never stale ones."""
     import pickle
 
-    import agents.networks
     from agents.networks import MLP
-    if packed and not agents.networks.MKL_PACKED_GEMM:
-        pytest.skip("this torch build has no MKL packed GEMM")
-    monkeypatch.setattr(agents.networks, "MKL_PACKED_GEMM", packed)
     torch.manual_seed(0)
     net = MLP((57,), (12,), hidden=(256, 256, 128), activation="relu")
     x = torch.randn(64, 57)
     with torch.no_grad():
         assert torch.equal(net.act(x), net(x))
-        assert torch.equal(net.act(x[:20]), net(x[:20]))  # weights prepared for each batch size
-        assert torch.equal(net.act(x), net(x))
         assert torch.equal(net.act(x[0]), net(x[0]))  # one unbatched state
+        assert torch.equal(net.act(x[:20]), net(x[:20]))
         assert torch.allclose(net.act(x[:3]), net(x[:3]), atol=1e-6)  # small batches: MKL rounding
     before = net.act(x).clone()
     opt = torch.optim.Adam(net.parameters(), lr=1e-2)

@@ -31,7 +31,6 @@ class MLP(nn.Module):
             self.out.bias.zero_()
         self.squeeze_output = squeeze_output
         self._acting: tuple[tuple, list] | None = None  # see act()
-        self._params: list[torch.Tensor] | None = None
 
     def forward(self, state, action=None):
         x = state.float()
@@ -53,7 +52,7 @@ class MLP(nn.Module):
         at batches of 11 rows and more here (MKL's small-matrix kernels round differently
         below); a single unbatched state goes through forward's own pass.
         """
-        params = self._parameters_list()
+        params = [p for m in self._linears() for p in (m.weight, m.bias)]
         batched = state.dim() == 2
         key = (batched,) + tuple(p._version for p in params) + tuple(p.data_ptr() for p in params)
         if self._acting is None or self._acting[0] != key:
@@ -80,18 +79,12 @@ class MLP(nn.Module):
                 layers.append((linear, activation))
         return layers
 
-    def _parameters_list(self) -> list[torch.Tensor]:
-        if self._params is None:
-            self._params = [p for m in self._linears() for p in (m.weight, m.bias)]
-        return self._params
-
     def _linears(self) -> list[nn.Linear]:
         return [m for m in self.body if isinstance(m, nn.Linear)] + [self.out]
 
     def __getstate__(self):  # the acting weights are derived, never saved
-        return {**self.__dict__, "_acting": None, "_params": None}
+        return {**self.__dict__, "_acting": None}
 
     def __setstate__(self, state):
         state.setdefault("_acting", None)  # networks pickled before act() existed
-        state.setdefault("_params", None)
         super().__setstate__(state)

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from agents.locomotion_policy import load_trained_agent
-from agents.ppo import PPOConfig, build_ppo_agent
+from agents.ppo import build_ppo_agent
 from environments.locomotion import Go1Locomotion, default_threads
 from hiqarl.locomotion_training import preset
 from hiqarl.vector_core import VectorCore

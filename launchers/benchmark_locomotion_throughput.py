@@ -8,8 +8,9 @@ number of environments and the same physics threads (every core). *Collection* i
 does: ``VectorCore.collect`` with the PPO policy in the loop (one batched policy call per control
 step, observations, rewards, resets, the MushroomRL dataset), by default with the paper preset's
 environments and steps per iteration. *Physics only* replays the very physics calls the
-collection made (the same states, resets, pushes and controls, so the same contacts and solver
-work: MuJoCo is deterministic) on the same ``mujoco.batch.Batch`` with nothing else in the loop.
+collection made (the same states, solver warm starts, resets, pushes and controls, so the same
+contacts and solver work: MuJoCo is deterministic) on the same ``mujoco.batch.Batch`` with
+nothing else in the loop.
 Each round is one iteration's collection followed by its replay; the printed ratio is the median
 of the per-round ratios (with their quartiles), measured in this one run.
 """
@@ -80,10 +81,11 @@ def measure(n_envs: int, steps: int, rounds: int, policy: str | None) -> dict[st
     the machine's slow drifts in speed reach both halves of a ratio alike."""
     # training collects with the stochastic PPO policy: a folder's trained one (on the task it
     # was trained on), or a fresh one on the paper preset's task
-    agent, env_cfg = load_trained_agent(policy) if policy else (None, preset("paper").env)
+    paper = preset("paper")
+    agent, env_cfg = load_trained_agent(policy) if policy else (None, paper.env)
     env = Go1Locomotion(env_cfg, n_envs=n_envs, seed=0)
     if agent is None:
-        agent = build_ppo_agent(env.info, preset("paper").ppo)
+        agent = build_ppo_agent(env.info, paper.ppo)
     core = VectorCore(agent, env)
     collection(core, env, 8)  # warm-up
     out: dict[str, list[float]] = {"collection": [], "physics": [], "ratio": []}

@@ -49,8 +49,10 @@ class PPOConfig:
     an upper bound of 1e-2, rsl_rl's, collapsed the policy std within 1M steps here)."""
     max_grad_norm: float = 1.0
     """Actor gradient-norm clip."""
-    actor_hidden: tuple[int, ...] = (256, 256, 128)
-    """Actor hidden layers (not in the paper)."""
+    actor_hidden: tuple[int, ...] = (128, 128, 128)
+    """Actor hidden layers (not in the paper). 3 x 128, not the critic's (256, 256, 128): the
+    actor runs once per collection step, where its pass is the largest cost beside physics
+    (128 rows after a physics step: ~360 vs ~580 us); the shipped policy has (256, 256, 128)."""
     critic_hidden: tuple[int, ...] = (256, 256, 128)
     """Critic hidden layers (not in the paper)."""
     activation: str = "relu"

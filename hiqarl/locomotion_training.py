@@ -36,9 +36,11 @@ class LocomotionTrainConfig:
     """The task (simulation options, commands, rewards, randomisation)."""
     ppo: PPOConfig = PPOConfig()
     """PPO hyper-parameters (Table 1)."""
-    n_envs: int = 64
-    """Environments stepped together, one batched policy call per step."""
-    steps_per_env: int = 32
+    n_envs: int = 128
+    """Environments stepped together, one batched policy call per step (128, not 64: the
+    physics of more environments per call outweighs the Python around it, collection/physics
+    ratio ~0.85 instead of ~0.80, launchers/benchmark_locomotion_throughput.py)."""
+    steps_per_env: int = 16
     """Steps per environment per iteration: batch = n_envs * steps_per_env (Table 1: 2048)."""
     total_env_steps: int = 25_000_000
     """Training length in control steps (the paper does not give one)."""
@@ -72,7 +74,8 @@ PRESETS: dict[str, LocomotionTrainConfig] = {
     # Minutes on 2 cores: checks the whole pipeline, does not learn to walk.
     "quick": LocomotionTrainConfig(n_envs=16, steps_per_env=32, total_env_steps=16 * 32 * 20,
                                    checkpoint_minutes=1.0),
-    # The shipped policy's settings: Table 1 PPO, batch 2048 = 64 envs x 32 steps.
+    # Table 1 PPO, batch 2048 = 128 envs x 16 steps. The shipped policy was trained with
+    # 64 envs x 32 steps (results/pretrained/locomotion/COMMAND gives both as overrides).
     "paper": LocomotionTrainConfig(),
 }
 

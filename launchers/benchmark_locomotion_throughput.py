@@ -1,7 +1,7 @@
 """Benchmark (not a test): locomotion collection throughput against physics-only stepping.
 
-    python launchers/benchmark_locomotion_throughput.py [--policy DIR] [--n-envs 64 [128 ...]]
-        [--steps 32] [--rounds 15]
+    python launchers/benchmark_locomotion_throughput.py [--policy DIR] [--n-envs 128 [64 ...]]
+        [--steps N] [--rounds 15]
 
 Both measurements use the same compiled model (the locomotion simulation options), the same
 number of environments and the same physics threads (every core). *Collection* is what training
@@ -105,9 +105,9 @@ def main() -> None:
     parser.add_argument("--n-envs", type=int, nargs="+", default=[training.n_envs],
                         help="environment counts to measure (default: the paper preset's, "
                              f"{training.n_envs})")
-    parser.add_argument("--steps", type=int, default=training.steps_per_env,
-                        help="control steps per env per round (default: the paper preset's "
-                             f"steps_per_env, {training.steps_per_env})")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="control steps per env per round (default: one iteration of the "
+                             f"paper preset's batch, {training.batch_size} // n_envs)")
     parser.add_argument("--rounds", type=int, default=15)
     parser.add_argument("--policy", default=None,
                         help="a policy folder whose trained PPO agent collects (default: a fresh one)")
@@ -115,18 +115,22 @@ def main() -> None:
                         help="torch threads of the policy call (the physics threads are idle then)")
     args = parser.parse_args()
     for name in ("steps", "rounds", "policy_threads"):
-        if getattr(args, name) < 1:
+        if getattr(args, name) is not None and getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')}={getattr(args, name)} must be >= 1")
     if min(args.n_envs) < 1:
         parser.error(f"--n-envs {min(args.n_envs)} must be >= 1")
+    if args.steps is None and max(args.n_envs) > training.batch_size:
+        parser.error(f"--n-envs {max(args.n_envs)} exceeds the paper preset's batch "
+                     f"({training.batch_size}): give --steps")
     torch.set_num_threads(args.policy_threads)
     print(f"physics threads: {default_threads()}, policy threads: {args.policy_threads}, "
           f"substeps/control step: {training.env.sim.n_substeps}, "
-          f"rounds: {args.rounds} of {args.steps} control steps per environment")
+          f"rounds: {args.rounds}")
     for n_envs in args.n_envs:
-        m = measure(n_envs, args.steps, args.rounds, args.policy)
+        steps = args.steps or training.batch_size // n_envs
+        m = measure(n_envs, steps, args.rounds, args.policy)
         note = " (the paper preset's)" if n_envs == training.n_envs else ""
-        print(f"{n_envs} environments{note}:")
+        print(f"{n_envs} environments{note}, rounds of {steps} control steps per environment:")
         print(f"  collection with policy : {statistics.median(m['collection']):9.0f} control steps/s")
         print(f"  physics only (replay)  : {statistics.median(m['physics']):9.0f} control steps/s")
         quartiles = statistics.quantiles(m["ratio"], n=4) if len(m["ratio"]) > 1 else m["ratio"] * 3

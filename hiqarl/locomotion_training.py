@@ -74,8 +74,8 @@ PRESETS: dict[str, LocomotionTrainConfig] = {
     # Minutes on 2 cores: checks the whole pipeline, does not learn to walk.
     "quick": LocomotionTrainConfig(n_envs=16, steps_per_env=32, total_env_steps=16 * 32 * 20,
                                    checkpoint_minutes=1.0),
-    # Table 1 PPO, batch 2048 = 128 envs x 16 steps. The shipped policy was trained with
-    # 64 envs x 32 steps (results/pretrained/locomotion/COMMAND gives both as overrides).
+    # Table 1 PPO, batch 2048 = 128 envs x 16 steps. The shipped policy was trained with 64 envs
+    # x 32 steps and a (256, 256, 128) actor (its COMMAND gives them as overrides of this preset).
     "paper": LocomotionTrainConfig(),
 }
 

@@ -16,12 +16,12 @@ from pathlib import Path
 
 from hiqarl.checkpoint import CheckpointError
 from hiqarl.config import ConfigError, override, parse_overrides
-from hiqarl.locomotion_training import PRESETS, LocomotionTrainer, preset
+from hiqarl.locomotion_training import PRESETS, LocomotionTrainConfig, LocomotionTrainer, preset
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", default="quick", help=f"preset: {sorted(PRESETS)}")
@@ -33,11 +33,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--extend", action="store_true",
                         help="continue a run (finished or not) to a larger total_env_steps")
     parser.add_argument("overrides", nargs="*", help="config overrides key=value, e.g. ppo.actor_lr=3e-4")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def resolve_config(args: argparse.Namespace) -> LocomotionTrainConfig:
+    """The experiment config that parsed arguments ask for; bad values raise ConfigError."""
+    if args.seed < 0:
+        raise ConfigError(f"--seed {args.seed} must be a non-negative integer")
+    return override(preset(args.config), {**parse_overrides(args.overrides), "seed": args.seed})
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
     try:
-        if args.seed < 0:
-            raise ConfigError(f"--seed {args.seed} must be a non-negative integer")
-        cfg = override(preset(args.config), {**parse_overrides(args.overrides), "seed": args.seed})
+        cfg = resolve_config(args)
         run_dir = args.run_dir or ROOT / "results" / "runs" / "locomotion" / "ppo" / f"seed-{args.seed}"
         trainer = LocomotionTrainer(cfg, run_dir, extend=args.extend)
     except (ConfigError, CheckpointError) as err:

@@ -1,6 +1,8 @@
 """PPO on the Go1: learning on a tiny budget, save/load, resume, finished runs, bad input."""
 import csv
 import json
+import shlex
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,10 +14,11 @@ from environments.go1_model import Go1SimConfig
 from environments.locomotion import Go1Locomotion
 from environments.locomotion_config import CommandRange
 from hiqarl.checkpoint import CheckpointError, load_checkpoint
-from hiqarl.config import ConfigError, override
+from hiqarl.config import ConfigError, override, to_dict
 from hiqarl.locomotion_training import LocomotionTrainer, preset
 from launchers import train_locomotion
 
+ROOT = Path(__file__).resolve().parent.parent
 TINY = override(preset("quick"), {"n_envs": 32, "steps_per_env": 32, "total_env_steps": 32 * 32 * 16})
 
 
@@ -128,6 +131,18 @@ def test_launcher_refuses_bad_input_before_writing(tmp_path, capsys):
     assert "'huge'" in capsys.readouterr().err
     assert train_locomotion.main(["--seed", "-1", "--run-dir", str(run)]) == 2
     assert not run.exists()
+
+
+@pytest.mark.parametrize("folder", sorted(p.parent.name for p in (ROOT / "results" / "pretrained").glob(
+    "locomotion*/COMMAND")))
+def test_shipped_policy_command_resolves_to_its_training_config(folder):
+    """A shipped policy's COMMAND, run with today's presets, asks for the config it was trained
+    with (presets may change; the command names what differs)."""
+    directory = ROOT / "results" / "pretrained" / folder
+    argv = shlex.split((directory / "COMMAND").read_text())
+    assert argv[:2] == ["python", "launchers/train_locomotion.py"]
+    cfg = train_locomotion.resolve_config(train_locomotion.build_parser().parse_args(argv[2:]))
+    assert to_dict(cfg) == json.loads((directory / "train_config.json").read_text())
 
 
 def test_diagonal_policy_matches_mushroom_gaussian():

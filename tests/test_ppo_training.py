@@ -133,8 +133,7 @@ def test_launcher_refuses_bad_input_before_writing(tmp_path, capsys):
     assert not run.exists()
 
 
-@pytest.mark.parametrize("folder", sorted(p.parent.name for p in (ROOT / "results" / "pretrained").glob(
-    "locomotion*/COMMAND")))
+@pytest.mark.parametrize("folder", ["locomotion", "locomotion-paper-preset"])
 def test_shipped_policy_command_resolves_to_its_training_config(folder):
     """A shipped policy's COMMAND, run with today's presets, asks for the config it was trained
     with (presets may change; the command names what differs)."""

@@ -1,8 +1,7 @@
 """Multi-layer perceptrons for MushroomRL's ``TorchApproximator`` (``network(input_shape, output_shape, **params)``)."""
 from __future__ import annotations
 
-import functools
-from typing import Sequence
+from typing import List, Optional, Sequence
 
 import torch
 import torch.nn as nn
@@ -30,7 +29,8 @@ class MLP(nn.Module):
             self.out.weight.mul_(output_gain)
             self.out.bias.zero_()
         self.squeeze_output = squeeze_output
-        self._acting: tuple[tuple, list] | None = None  # see act()
+        self._activation = activation
+        self._acting: tuple[tuple, list, list] | None = None  # see act()
 
     def forward(self, state, action=None):
         x = state.float()
@@ -39,45 +39,39 @@ class MLP(nn.Module):
         y = self.out(self.body(x))
         return torch.squeeze(y, -1) if self.squeeze_output else y
 
-    def act(self, state: torch.Tensor) -> torch.Tensor:
-        """The forward pass of a collection loop (inference mode, state-only networks).
+    def act(self, state: torch.Tensor, noise_log_std: torch.Tensor | None = None) -> torch.Tensor:
+        """The forward pass of a collection loop (inference mode, state-only networks); with
+        ``noise_log_std``, the output plus ``exp(noise_log_std) * N(0, 1)`` noise drawn from
+        torch's generator (a Gaussian policy's sample, ``mu + sigma * randn_like(mu)``).
 
-        The same layers as :meth:`forward`, but a batch of rows goes through transposed,
-        contiguous copies of the weights: MKL's GEMM on the (in, out) layout runs ~1.7x faster
-        right after a physics step than nn.Linear's (out, in) one, which re-reads and packs its
-        weights then (measured: 112 vs 186 us warm, penalties 74 vs 202 us after a step, 64 x 57
-        input; MKL's packed GEMM, ``mkl::_mkl_linear``, was no faster in the collection loop).
-        The copies are rebuilt whenever a parameter changed (its in-place version counter
-        moved), so an optimiser step is never missed. Outputs equal :meth:`forward` bit for bit
-        at batches of 11 rows and more here (MKL's small-matrix kernels round differently
-        below); a single unbatched state goes through forward's own pass.
+        The same layers as :meth:`forward`, in one TorchScript call (:func:`_acting_pass`: the
+        same aten ops, so the same bits, ~40 us less per call in the collection loop than the
+        ops called one by one from Python). A batch of rows goes through transposed, contiguous
+        copies of the weights: MKL's GEMM on the (in, out) layout runs ~1.7x faster right after
+        a physics step than nn.Linear's (out, in) one, which re-reads and packs its weights then
+        (measured: 112 vs 186 us warm, penalties 74 vs 202 us after a step, 64 x 57 input; MKL's
+        packed GEMM, ``mkl::_mkl_linear``, was no faster in the collection loop). The copies are
+        rebuilt whenever a parameter changed (its in-place version counter moved), so an
+        optimiser step is never missed. Outputs equal :meth:`forward` bit for bit at batches of
+        11 rows and more here (MKL's small-matrix kernels round differently below); a single
+        unbatched state goes through forward's own pass.
         """
-        params = [p for m in self._linears() for p in (m.weight, m.bias)]
-        batched = state.dim() == 2
-        key = (batched,) + tuple(p._version for p in params) + tuple(p.data_ptr() for p in params)
+        linears = self._linears()
+        params = [p for m in linears for p in (m.weight, m.bias)]
+        key = tuple(p._version for p in params) + tuple(p.data_ptr() for p in params)
         if self._acting is None or self._acting[0] != key:
-            self._acting = (key, self._acting_layers(batched))
+            with torch.no_grad():
+                self._acting = (key, [m.weight.detach().t().contiguous() for m in linears],
+                                [m.bias.detach() for m in linears])
         with torch.inference_mode():
-            x = state.float()
-            for linear, activation in self._acting[1]:
-                x = linear(x)
-                if activation is not None:
-                    x = activation(x)
+            if state.dim() == 2:
+                x = _acting_pass(state.float(), self._acting[1], self._acting[2],
+                                 self._activation, noise_log_std)
+            else:  # one unbatched state: forward's own pass
+                x = self.forward(state)
+                if noise_log_std is not None:
+                    x = x + torch.exp(noise_log_std) * torch.randn_like(x)
         return torch.squeeze(x, -1) if self.squeeze_output else x
-
-    def _acting_layers(self, batched: bool) -> list:
-        """(linear, activation) pairs of :meth:`act` for a batch of rows or one state."""
-        activations = [m for m in self.body if not isinstance(m, nn.Linear)] + [None]
-        layers = []
-        with torch.no_grad():
-            for m, activation in zip(self._linears(), activations):
-                weight, bias = m.weight.detach(), m.bias.detach()
-                if not batched:  # one unbatched state: forward's own pass
-                    linear = functools.partial(F.linear, weight=weight, bias=bias)
-                else:
-                    linear = functools.partial(torch.addmm, bias, mat2=weight.t().contiguous())
-                layers.append((linear, activation))
-        return layers
 
     def _linears(self) -> list[nn.Linear]:
         return [m for m in self.body if isinstance(m, nn.Linear)] + [self.out]
@@ -87,4 +81,27 @@ class MLP(nn.Module):
 
     def __setstate__(self, state):
         state.setdefault("_acting", None)  # networks pickled before act() existed
+        if "_activation" not in state:  # ... or before it was recorded: read off the layers
+            kind = next(type(m) for m in state["_modules"]["body"] if not isinstance(m, nn.Linear))
+            state["_activation"] = next(k for k, v in ACTIVATIONS.items() if v is kind)
         super().__setstate__(state)
+
+
+@torch.jit.script
+def _acting_pass(x: torch.Tensor, weights: List[torch.Tensor], biases: List[torch.Tensor],
+                 activation: str, noise_log_std: Optional[torch.Tensor]) -> torch.Tensor:
+    """MLP.act's pass in one call: ``x @ W + b`` through (in, out) weights, the activation
+    after all but the last layer, then Gaussian noise if ``noise_log_std`` is given."""
+    n = len(weights)
+    for i in range(n):
+        x = torch.addmm(biases[i], x, weights[i])
+        if i < n - 1:
+            if activation == "relu":
+                x = torch.relu(x)
+            elif activation == "elu":
+                x = torch.nn.functional.elu(x)
+            else:
+                x = torch.tanh(x)
+    if noise_log_std is not None:
+        x = x + torch.exp(noise_log_std) * torch.randn_like(x)
+    return x

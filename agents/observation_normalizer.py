@@ -23,7 +23,7 @@ class BatchObservationNormalizer(Serializable):
                             learning="primitive")
 
     def update(self, batch: np.ndarray) -> None:
-        batch = np.atleast_2d(batch)
+        batch = batch if batch.ndim == 2 else np.atleast_2d(batch)
         b_count = batch.shape[0]
         # batch.mean(axis=0) and batch.var(axis=0), bit for bit, with one reduction fewer
         b_mean = np.add.reduce(batch, axis=0) / b_count
@@ -37,7 +37,9 @@ class BatchObservationNormalizer(Serializable):
         self.count = total
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
-        return np.clip((obs - self.mean) / np.sqrt(self.var + 1e-8), -self.clip, self.clip)
+        # np.clip's result from two ufuncs, without its dispatch (called every step)
+        return np.minimum(np.maximum((obs - self.mean) / np.sqrt(self.var + 1e-8), -self.clip),
+                          self.clip)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         if self.learning:

@@ -88,10 +88,14 @@ class DiagonalGaussianTorchPolicy(GaussianTorchPolicy):
     def draw_action(self, state):
         """A sampled action; the mean comes from the network's acting pass (``MLP.act``)."""
         network = self._mu.model.network
-        s = torch.as_tensor(np.asarray(state), dtype=torch.float32)
+        # numpy's float32 cast (the same rounding as torch's), ~2x cheaper in the collection loop
+        s = torch.from_numpy(np.asarray(state, dtype=np.float32))
         with torch.inference_mode():
-            mu = network.act(s) if hasattr(network, "act") else network(s)
-            action = mu + torch.exp(self._log_sigma) * torch.randn_like(mu)
+            if hasattr(network, "act"):  # mean and noise in one compiled call
+                action = network.act(s, noise_log_std=self._log_sigma)
+            else:
+                mu = network(s)
+                action = mu + torch.exp(self._log_sigma) * torch.randn_like(mu)
         return action.numpy()
 
 

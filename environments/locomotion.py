@@ -54,9 +54,16 @@ def default_threads() -> int:
 
 
 def projected_gravity(quat: np.ndarray) -> np.ndarray:
-    """World gravity direction (0, 0, -1) in the body frame, for (N, 4) quaternions (w, x, y, z)."""
-    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
-    return -np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
+    """World gravity direction (0, 0, -1) in the body frame, for (N, 4) quaternions (w, x, y, z):
+    -(2(xz - wy), 2(yz + wx), 1 - 2(x^2 + y^2)), in 7 array operations (it runs every step); the
+    same values to the last bit as the formula written out (a zero may come out as -0.0)."""
+    products = quat[:, _GRAVITY_A] * quat[:, _GRAVITY_B]  # xz yz xx | wy wx yy
+    return (products[:, :3] + products[:, 3:] * _GRAVITY_SIGN) * _GRAVITY_SCALE + _GRAVITY_OFFSET
+
+
+_GRAVITY_A, _GRAVITY_B = np.array([1, 2, 1, 0, 0, 2]), np.array([3, 3, 1, 2, 1, 2])
+_GRAVITY_SIGN = np.array([-1.0, 1.0, 1.0])
+_GRAVITY_SCALE, _GRAVITY_OFFSET = np.array([-2.0, -2.0, 2.0]), np.array([0.0, 0.0, -1.0])
 
 
 REWARD_TERM_NAMES = tuple(TERMS)
@@ -91,6 +98,9 @@ class Go1Locomotion(Environment):
         self._dt = config.sim.control_dt
         self._act_low = (self.ix.ctrl_low - self.ix.home_ctrl) / config.sim.action_scale
         self._act_high = (self.ix.ctrl_high - self.ix.home_ctrl) / config.sim.action_scale
+        c = config.commands
+        self._command_low = np.array([c.vx[0], c.vy[0], c.wz[0]])
+        self._command_high = np.array([c.vx[1], c.vy[1], c.wz[1]])
         self._command_steps = max(1, int(round(rand.command_interval_s / self._dt)))
         self._push_steps = rand.push_interval_s / self._dt
         self.env_steps = 0  # total control steps taken by the trainer (reward scheduling)
@@ -180,6 +190,8 @@ class Go1Locomotion(Environment):
                 self.batch.set_const(idx)
             self._reset_task(idx)
             self.batch.forward(idx)
+        # new arrays, not writes into them: the last step's reward inputs (advance_all) hold them
+        self.last_action, self.last_contact = self.last_action.copy(), self.last_contact.copy()
         self.last_action[idx] = 0.0
         self.prev_joint_vel[idx] = 0.0
         self.air_time[idx] = 0.0
@@ -200,6 +212,15 @@ class Go1Locomotion(Environment):
 
     def step_all(self, action: np.ndarray):
         """Advance every environment one control step; returns obs, reward, absorbing, info."""
+        obs, fell, info, reward_inputs = self.advance_all(action)
+        reward, reward_info = self.rewards_of([reward_inputs])
+        info.update(reward_info)
+        return obs, reward, fell, info
+
+    def advance_all(self, action: np.ndarray):
+        """:meth:`step_all` without the reward: returns obs, absorbing, info and the reward's
+        inputs, which :meth:`rewards_of` turns into rewards (now or after many steps: a collector
+        computes a whole batch's rewards in one pass, off the path from observation to action)."""
         action = self._step_physics(action)
         contact = self._contact
         contact_filt = contact | self.last_contact
@@ -212,28 +233,40 @@ class Go1Locomotion(Environment):
             action=action, last_action=self.last_action, first_contact=first_contact,
             air_time=self.air_time.copy(), contact=contact, self_collision=self._self_contact,
             command=self.command.copy(), joint_low=self.ix.joint_low, joint_high=self.ix.joint_high)
-        terms = np.stack(list(reward_terms(state, self.cfg.reward, self.penalty_factor).values()),
-                         axis=1)  # (N, len(REWARD_TERM_NAMES))
-        reward = terms.sum(axis=1)
-        if self.cfg.reward.only_positive:
-            reward = np.maximum(reward, 0.0)
         self._update_proprioception(action, contact_filt)
         fell = self._fell()
         # _read() made fresh arrays this step: no copies needed but for the mutable command state
         info: dict[str, Any] = {"fell": fell, "lin_vel": self._lin_vel, "ang_vel": self._ang_vel,
                                 "command": self.command.copy(),
-                                "command_age": self.command_age.copy(),
-                                "reward_terms": terms}
-
+                                "command_age": self.command_age.copy()}
         self._domain_randomisation_step()
-        return self._observe(), reward, fell, info
+        return self._observe(), fell, info, (state, self.penalty_factor)
+
+    def rewards_of(self, reward_inputs: list[tuple[LocoState, float]]
+                   ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Rewards of the steps :meth:`advance_all` returned the inputs of, in their order
+        (rows of each step's environments one after the other), and ``{"reward_terms": (M, K)}``
+        with the weighted terms in :data:`REWARD_TERM_NAMES` order (Table 3)."""
+        states, factors = zip(*reward_inputs)
+        if len(set(factors)) > 1:  # the schedule moved within the batch: one pass per factor
+            parts = [self.rewards_of([item]) for item in reward_inputs]
+            return (np.concatenate([r for r, _ in parts]),
+                    {"reward_terms": np.concatenate([i["reward_terms"] for _, i in parts])})
+        state = states[0] if len(states) == 1 else LocoState.concatenate(states)
+        terms = np.stack(list(reward_terms(state, self.cfg.reward, factors[0]).values()),
+                         axis=1)  # (M, len(REWARD_TERM_NAMES))
+        reward = terms.sum(axis=1)
+        if self.cfg.reward.only_positive:
+            reward = np.maximum(reward, 0.0)
+        return reward, {"reward_terms": terms}
 
     # ------------------------------------------------------------------ internals
     def _step_physics(self, action: np.ndarray) -> np.ndarray:
         """Clip the normalised joint action, step the physics one control period, read the
         state; returns the clipped action."""
-        action = np.clip(np.asarray(action, dtype=np.float64).reshape(self.n_envs, 12),
-                         self._act_low, self._act_high)
+        # np.clip's result from two ufuncs, without its dispatch (called every step)
+        action = np.minimum(np.maximum(np.asarray(action, dtype=np.float64).reshape(
+            self.n_envs, 12), self._act_low), self._act_high)
         self._ctrl[:] = self.ix.home_ctrl + self.cfg.sim.action_scale * action
         self.batch.step(nstep=self.cfg.sim.n_substeps)
         self._read()
@@ -256,10 +289,7 @@ class Go1Locomotion(Environment):
     def _resample_commands(self, idx: np.ndarray) -> None:
         if len(idx) == 0:
             return
-        c = self.cfg.commands
-        low = np.array([c.vx[0], c.vy[0], c.wz[0]])
-        high = np.array([c.vx[1], c.vy[1], c.wz[1]])
-        cmd = self._rng.uniform(low, high, size=(len(idx), 3))
+        cmd = self._rng.uniform(self._command_low, self._command_high, size=(len(idx), 3))
         zero = self._rng.random(len(idx)) < self.cfg.randomization.zero_command_prob
         cmd[zero] = 0.0
         self.command[idx] = cmd
@@ -274,10 +304,10 @@ class Go1Locomotion(Environment):
         if rand.push_velocity > 0:
             self._next_push -= 1
             due = np.flatnonzero(self._next_push <= 0)
-            if len(due):
+            if len(due):  # (no draws for none: the generator's stream is the same)
                 self._qvel[due, 0:2] += self._rng.uniform(-rand.push_velocity,
                                                           rand.push_velocity, (len(due), 2))
-            self._next_push[due] = self._draw_push_interval(len(due))
+                self._next_push[due] = self._draw_push_interval(len(due))
 
     def _read(self) -> None:
         qpos, sens = self._qpos.copy(), self._sensors.copy()

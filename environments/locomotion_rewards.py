@@ -34,6 +34,14 @@ class LocoState:
     joint_low: np.ndarray      # (12,) joint range
     joint_high: np.ndarray     # (12,)
 
+    @classmethod
+    def concatenate(cls, states: "list[LocoState] | tuple[LocoState, ...]") -> "LocoState":
+        """The states of many batches as one batch, rows in order (joint ranges are shared)."""
+        shared = ("joint_low", "joint_high")
+        return cls(**{f.name: (getattr(states[0], f.name) if f.name in shared else
+                               np.concatenate([getattr(s, f.name) for s in states]))
+                      for f in dataclasses.fields(cls)})
+
 
 def _row_norm(x: np.ndarray) -> np.ndarray:
     """``np.linalg.norm(x, axis=1)`` bit for bit, without its dispatch (called every step)."""

@@ -162,6 +162,9 @@ class Go1Navigation(Go1Locomotion):
         self._frames[idx] = frame[idx, None, :]
 
     # ------------------------------------------------------------------ stepping
+    advance_all = None
+    """Not split: the navigation rewards and outcomes are computed within :meth:`step_all`."""
+
     def step_all(self, action: np.ndarray):
         """Joint targets and obstacle velocities for every environment; one control step."""
         action = np.asarray(action, dtype=np.float64).reshape(self.n_envs, 13)

@@ -54,30 +54,49 @@ class VectorCore(Core):
                 bar.update(n_steps_per_fit)
 
     def collect(self, steps_per_env: int) -> tuple[list[tuple], dict[str, list]]:
-        """Step every environment ``steps_per_env`` times; return an env-major dataset and info."""
+        """Step every environment ``steps_per_env`` times; return an env-major dataset and info.
+
+        With an environment that splits its step (``advance_all``/``rewards_of``), only what the
+        next action needs runs between physics calls; the rewards of all the steps are computed
+        in one pass at the end, equal to the per-step ones.
+        """
         if self._states is None:
             self._reset_envs(None)
         n = self.n_envs
         horizon = self.mdp.info.horizon
-        buf: dict[str, np.ndarray] = {}  # (n_envs, T, ...) per key, allocated at the first step
+        deferred = callable(getattr(self.mdp, "advance_all", None))
+        reward_inputs: list = []
+        finished: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # step -> (envs, lengths)
+        steps: list[dict[str, np.ndarray]] = []  # each step's fresh arrays, stacked at the end
         for t in range(steps_per_env):
             states = self._states
             actions = np.asarray(self.agent.draw_action(states)).reshape(n, -1)
-            next_states, rewards, absorbing, info = self.mdp.step_all(actions)
+            if deferred:
+                next_states, absorbing, info, inputs = self.mdp.advance_all(actions)
+                reward_inputs.append(inputs)
+                step = {}
+            else:
+                next_states, rewards, absorbing, info = self.mdp.step_all(actions)
+                step = {"r": rewards}
             next_states = self._preprocess(next_states.copy())
             self._ep_steps += 1
-            self._ep_return += rewards
             last = absorbing | (self._ep_steps >= horizon)
-            step = {"s": states, "a": actions, "r": rewards, "ss": next_states, "ab": absorbing,
-                    "last": last, **{"info_" + key: value for key, value in info.items()}}
-            if t == 0:
-                buf = {key: _buffer(value, steps_per_env) for key, value in step.items()}
-            for key, value in step.items():
-                buf[key][:, t] = value
+            step.update({"s": states, "a": actions, "ss": next_states, "ab": absorbing,
+                         "last": last, **{"info_" + key: value for key, value in info.items()}})
+            steps.append(step)
             self._states = next_states
             if last.any():
-                self._finish_episodes(last, absorbing)
+                ended = np.flatnonzero(last)
+                finished[t] = (ended, self._ep_steps[ended].copy())
                 self._reset_envs(last)
+        # (n_envs, T, ...) per key: each environment's segment contiguous
+        buf = {key: np.stack([step[key] for step in steps], axis=1) for key in steps[0]}
+        if deferred:  # rows of reward_inputs are step-major, as the steps
+            rewards, reward_info = self.mdp.rewards_of(reward_inputs)
+            for key, value in (("r", rewards), *(("info_" + k, v) for k, v in reward_info.items())):
+                value = value.reshape((steps_per_env, n) + value.shape[1:])
+                buf[key] = np.ascontiguousarray(np.swapaxes(value, 0, 1))
+        self._add_returns(buf["r"], buf["ab"], finished)
         stacked = buf  # (n_envs, T, ...)
         stacked["last"][:, -1] = True  # segment ends bootstrap from V(s')
         flat = {k: v.reshape((n * steps_per_env,) + v.shape[2:]) for k, v in stacked.items()}
@@ -86,6 +105,20 @@ class VectorCore(Core):
         # info values are arrays aligned with the dataset (MushroomRL's Core gives lists)
         info = {k[5:]: v for k, v in flat.items() if k.startswith("info_")}
         return dataset, info
+
+    def _add_returns(self, rewards: np.ndarray, absorbing: np.ndarray,
+                     finished: dict[int, tuple[np.ndarray, np.ndarray]]) -> None:
+        """Add a collection's (n_envs, T) rewards to the running returns step by step, and
+        record the episodes that ended (at step t: ``finished[t]``, envs and lengths)."""
+        for t in range(rewards.shape[1]):
+            self._ep_return += rewards[:, t]
+            if t in finished:
+                ended, lengths = finished[t]
+                for e, length in zip(ended, lengths):
+                    self.episode_stats.append({"return": float(self._ep_return[e]),
+                                               "length": int(length),
+                                               "absorbing": bool(absorbing[e, t])})
+                self._ep_return[ended] = 0.0
 
     # ------------------------------------------------------------------ evaluation
     def evaluate(self, initial_states=None, n_steps=None, n_episodes: int | None = None,
@@ -145,13 +178,6 @@ class VectorCore(Core):
             self._states = self._states.copy()
             self._states[mask] = fresh
             self._ep_steps[mask] = 0
-            self._ep_return[mask] = 0.0
-
-    def _finish_episodes(self, last: np.ndarray, absorbing: np.ndarray) -> None:
-        for e in np.flatnonzero(last):
-            self.episode_stats.append({"return": float(self._ep_return[e]),
-                                       "length": int(self._ep_steps[e]),
-                                       "absorbing": bool(absorbing[e])})
 
     def pop_episode_stats(self) -> list[dict[str, Any]]:
         out, self.episode_stats = self.episode_stats, []
@@ -160,9 +186,3 @@ class VectorCore(Core):
     def reset_episodes(self) -> None:
         """Start fresh episodes at the next collect."""
         self._states = None
-
-
-def _buffer(value, steps_per_env: int) -> np.ndarray:
-    """An empty (n_envs, T, ...) buffer for a batched per-step value."""
-    value = np.asarray(value)
-    return np.empty((value.shape[0], steps_per_env) + value.shape[1:], dtype=value.dtype)

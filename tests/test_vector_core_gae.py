@@ -122,3 +122,42 @@ def test_throughput_benchmark_replays_the_collections_physics():
         assert np.array_equal(qpos, records[k + 1][0])
     m = measure(n_envs=2, steps=3, rounds=2, policy=None)
     assert len(m["ratio"]) == 2 and all(0 < r for r in m["ratio"])
+
+
+class StepAllOnly:
+    """A batched environment seen through reset_all/step_all only (no split step)."""
+
+    def __init__(self, env):
+        self.env, self.n_envs, self.info = env, env.n_envs, env.info
+
+    def reset_all(self, mask=None):
+        return self.env.reset_all(mask)
+
+    def step_all(self, actions):
+        return self.env.step_all(actions)
+
+
+def test_rewards_computed_after_the_collection_equal_the_per_step_ones():
+    """Go1Locomotion's split step (advance_all, then rewards_of for the whole collection): the
+    dataset, info, episode statistics and normaliser equal, bit for bit, those of the same
+    collection through step_all, over falls and resets (a fresh agent falls often)."""
+    import torch
+    from agents.ppo import PPOConfig, build_ppo_agent
+    from environments.locomotion import Go1Locomotion
+
+    results = []
+    for split in (True, False):
+        torch.manual_seed(0)
+        env = Go1Locomotion(n_envs=4, seed=1)
+        agent = build_ppo_agent(env.info, PPOConfig())
+        core = VectorCore(agent, env if split else StepAllOnly(env))
+        collects = [core.collect(30) for _ in range(3)]
+        results.append((collects, core.pop_episode_stats(), agent.preprocessors[0].mean))
+    (split_collects, split_episodes, split_mean), (step_collects, step_episodes, step_mean) = results
+    assert len(split_episodes) >= 3 and split_episodes == step_episodes
+    assert np.array_equal(split_mean, step_mean)
+    for (d1, i1), (d2, i2) in zip(split_collects, step_collects):
+        assert len(d1) == len(d2) == 4 * 30
+        for field in range(6):
+            assert np.array_equal(np.array([s[field] for s in d1]), np.array([s[field] for s in d2]))
+        assert sorted(i1) == sorted(i2) and all(np.array_equal(i1[k], i2[k]) for k in i1)

@@ -8,6 +8,12 @@ laid out environment by environment, each environment's segment contiguous and i
 flagged ``last``; algorithms that walk the dataset backwards (GAE in ``PPO.fit``) therefore bootstrap
 at segment ends and consume it unchanged. Environments keep running across ``learn`` calls, so an
 episode may span several fits.
+
+An environment may also split its step in two: ``advance_all(actions) -> (obs, absorbing, info,
+reward_inputs)`` and ``rewards_of([reward_inputs, ...]) -> (rewards, reward_info)``, rows step after
+step. :meth:`VectorCore.collect` then runs only the first between physics calls and computes the
+rewards of the whole collection in one pass at its end (the same values: the inputs must be arrays
+that nothing changes afterwards).
 """
 from __future__ import annotations
 

@@ -202,6 +202,31 @@ def test_acting_pass_equals_forward_and_follows_optimiser_steps():
     assert torch.equal(copy.act(x), net.act(x))
 
 
+@pytest.mark.parametrize("activation", ["relu", "elu", "tanh"])
+def test_acting_pass_with_noise_is_the_eager_gaussian_sample(activation):
+    """MLP.act's compiled pass, with each activation, equals forward; with noise it is
+    forward + exp(log_std) * randn_like, the same draws of torch's generator; an MLP pickled
+    before the activation was recorded gets it back from its layers."""
+    import pickle
+
+    from agents.networks import MLP
+    torch.manual_seed(0)
+    net = MLP((57,), (12,), hidden=(64, 32), activation=activation)
+    x, log_std = torch.randn(40, 57), torch.full((12,), -0.5)
+    with torch.no_grad():
+        assert torch.equal(net.act(x), net(x))
+        torch.manual_seed(7)
+        sampled = net.act(x, noise_log_std=log_std)
+        torch.manual_seed(7)
+        mu = net(x)
+        assert torch.equal(sampled, mu + torch.exp(log_std) * torch.randn_like(mu))
+    old = pickle.loads(pickle.dumps(net))
+    state = old.__dict__.copy()
+    del state["_activation"]
+    old.__setstate__(state)
+    assert old._activation == activation and torch.equal(old.act(x), net(x))
+
+
 def test_observation_normaliser_matches_hand_values_and_merges_exactly():
     """One update worked out by hand; batched updates equal the statistics of all data."""
     from agents.observation_normalizer import BatchObservationNormalizer

@@ -64,6 +64,32 @@ def test_projected_gravity_of_a_90_degree_roll():
     assert np.allclose(projected_gravity(quat), [[0.0, -1.0, 0.0]], atol=1e-12)
 
 
+def test_projected_gravity_equals_the_formula_written_out():
+    quat = np.random.default_rng(0).standard_normal((1000, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    w, x, y, z = quat.T
+    written_out = -np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], 1)
+    assert np.array_equal(projected_gravity(quat), written_out)
+
+
+def test_rewards_of_steps_with_different_penalty_factors():
+    """rewards_of over steps taken under two penalty factors (the schedule moving within a
+    batch) gives each step the rewards step_all gives it."""
+    stepped, split = Go1Locomotion(n_envs=2, seed=3), Go1Locomotion(n_envs=2, seed=3)
+    actions = 0.3 * np.random.default_rng(0).standard_normal((2, 2, 12))
+    expected, inputs = [], []
+    for factor, action in zip((0.2, 1.0), actions):
+        stepped.penalty_factor_override = split.penalty_factor_override = factor
+        _, reward, _, info = stepped.step_all(action)
+        expected.append((reward, info["reward_terms"]))
+        inputs.append(split.advance_all(action)[3])
+    reward, info = split.rewards_of(inputs)
+    assert np.array_equal(reward, np.concatenate([r for r, _ in expected]))
+    assert np.array_equal(info["reward_terms"], np.concatenate([t for _, t in expected]))
+    # ... and the factor mattered: the first step under the second factor has other rewards
+    assert not np.array_equal(split.rewards_of([(inputs[0][0], 1.0)])[0], expected[0][0])
+
+
 def test_fall_terminates():
     env = Go1Locomotion(n_envs=1)
     env.reset()

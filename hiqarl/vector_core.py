@@ -103,9 +103,8 @@ class VectorCore(Core):
                 value = value.reshape((steps_per_env, n) + value.shape[1:])
                 buf[key] = np.ascontiguousarray(np.swapaxes(value, 0, 1))
         self._add_returns(buf["r"], buf["ab"], finished)
-        stacked = buf  # (n_envs, T, ...)
-        stacked["last"][:, -1] = True  # segment ends bootstrap from V(s')
-        flat = {k: v.reshape((n * steps_per_env,) + v.shape[2:]) for k, v in stacked.items()}
+        buf["last"][:, -1] = True  # segment ends bootstrap from V(s')
+        flat = {k: v.reshape((n * steps_per_env,) + v.shape[2:]) for k, v in buf.items()}
         dataset = list(zip(flat["s"], flat["a"], flat["r"].tolist(), flat["ss"],
                            flat["ab"].tolist(), flat["last"].tolist()))
         # info values are arrays aligned with the dataset (MushroomRL's Core gives lists)

@@ -86,16 +86,12 @@ class DiagonalGaussianTorchPolicy(GaussianTorchPolicy):
         return self._mu.model.network(state)
 
     def draw_action(self, state):
-        """A sampled action; the mean comes from the network's acting pass (``MLP.act``)."""
-        network = self._mu.model.network
+        """A sampled action: mean and noise in one acting pass of the network (an
+        :class:`agents.networks.MLP`, ``MLP.act``)."""
         # numpy's float32 cast (the same rounding as torch's), ~2x cheaper in the collection loop
         s = torch.from_numpy(np.asarray(state, dtype=np.float32))
         with torch.inference_mode():
-            if hasattr(network, "act"):  # mean and noise in one compiled call
-                action = network.act(s, noise_log_std=self._log_sigma)
-            else:
-                mu = network(s)
-                action = mu + torch.exp(self._log_sigma) * torch.randn_like(mu)
+            action = self._mu.model.network.act(s, noise_log_std=self._log_sigma)
         return action.numpy()
 
 

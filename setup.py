@@ -9,12 +9,14 @@ setup(
         "Unitree Go1 in MuJoCo, PPO locomotion, SAC navigation, SPDL curriculum"
     ),
     python_requires=">=3.10",
-    packages=find_packages(include=["hiqarl", "hiqarl.*", "environments", "environments.*",
-                                    "agents", "agents.*", "launchers"]),
+    packages=find_packages(include=["foundation", "environments", "agents", "hiqarl",
+                                    "launchers"]),
     install_requires=[
         # 1.10.2 hard-pins torch 2.5.1 and numpy 1.24.
         "mushroom-rl==1.10.1",
-        "mujoco>=3.2",
+        # The committed results were made with MuJoCo 4.0.1; 4.1.0 steps the Go1 to other bits
+        # (a quick Hi-QARL run differs from its first iteration): docs/reproduction.md.
+        "mujoco==4.0.1",
         "mujoco-menagerie>=2026.10",
         "torch>=2.1",
         "numpy>=1.24",

@@ -1,1 +1,1 @@
-"""MushroomRL agents of hiqarl: PPO locomotion (and, later, SAC navigation and adversary)."""
+"""MushroomRL agents of hiqarl: PPO locomotion, SAC navigation and adversary, the hierarchical agent."""

@@ -50,7 +50,12 @@ class DecimatedAgent(Agent):
     # ------------------------------------------------------------------ acting
     @property
     def action_slot(self) -> slice:
-        """Where the held decision sits in the returned action."""
+        """Where the held decision sits in the returned action (what this agent learns from)."""
+        return slice(0, None)
+
+    @property
+    def env_action_slot(self) -> slice:
+        """The part of the returned action that the environment receives."""
         return slice(0, None)
 
     def decide(self, state: np.ndarray) -> np.ndarray:

@@ -25,8 +25,9 @@ on ``alpha * log pi - min(Q0, Q1)`` and one temperature step; then one critic st
   eager one and its parameters stay within rounding of the eager agent's (tested); compiling
   takes a few seconds on the first update and needs a C++ compiler.
 
-With ``per_sample_temperature`` the temperature is not learned but read from the last entry of
-each sample's observation (Hi-QARL's adversary), as :class:`agents.sac.TemperatureSAC` does.
+With ``per_sample_temperature`` the temperature is not learned but read from each sample's
+observation (:mod:`agents.temperature_slot`; Hi-QARL's adversary, the paper's equation 1), as
+:class:`agents.sac.TemperatureSAC` does.
 """
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ from mushroom_rl.core import Agent
 from mushroom_rl.policy import Policy
 
 from agents.sac import SACConfig
-
+from agents.temperature_slot import temperature_of
 
 _HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
 
@@ -327,7 +328,7 @@ class FastSAC(Agent):
         return net(torch.cat([s, a], dim=1)).squeeze(-1)  # (2, B), fp32
 
     def _alpha(self, s: torch.Tensor) -> torch.Tensor:
-        return s[:, -1] if self.per_sample_temperature else self.log_alpha.exp()
+        return temperature_of(s) if self.per_sample_temperature else self.log_alpha.exp()
 
     # ------------------------------------------------------------------ gradients
     def _actor_terms(self, s: torch.Tensor, noise: torch.Tensor,

@@ -47,6 +47,10 @@ class HierarchicalNavigationAgent(DecimatedAgent):
     def action_slot(self) -> slice:
         return NAV_ACTION
 
+    @property
+    def env_action_slot(self) -> slice:
+        return JOINTS
+
     def draw_action(self, state: np.ndarray) -> np.ndarray:
         nav_action = self.decide(state)
         self.command = command_from_action(nav_action, self.commands)

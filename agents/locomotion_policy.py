@@ -17,9 +17,9 @@ from mushroom_rl.policy import Policy
 
 from environments.go1_model import Go1SimConfig
 from environments.locomotion_config import CommandRange, LocomotionEnvConfig
-from hiqarl.checkpoint import CheckpointError, agent_from_bytes, agent_to_bytes
-from hiqarl.config import ConfigError, from_dict, to_dict
-from hiqarl.run_folder import atomic_write, atomic_write_json
+from foundation.atomic_io import atomic_write, atomic_write_json
+from foundation.checkpoint import CheckpointError, agent_from_bytes, agent_to_bytes
+from foundation.config import ConfigError, from_dict, to_dict
 
 POLICY_FILE = "policy.msh"
 CONFIG_FILE = "env_config.json"

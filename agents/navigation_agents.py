@@ -12,15 +12,9 @@ from agents.hierarchical import HierarchicalNavigationAgent
 from agents.locomotion_policy import LocomotionPolicy
 from agents.sac import SACConfig, build_sac
 from agents.scripted_navigator import ScriptedNavigator
+from agents.temperature_slot import observation_index
 from agents.uniform_random import StillAgent, UniformRandomAgent
 from environments.navigation import Go1Navigation
-
-
-def observation_index(env: Go1Navigation, block: slice, with_temperature: bool) -> np.ndarray:
-    """Indices of an agent's block in the state the core passes; with the temperature, the
-    core appends alpha after the environment's observation and the agent reads it last."""
-    index = np.arange(block.start, block.stop)
-    return np.append(index, env.info.observation_space.shape[0]) if with_temperature else index
 
 
 def decision_info(env: Go1Navigation, obs: np.ndarray, action_dim: int) -> MDPInfo:
@@ -40,7 +34,7 @@ def build_protagonist(env: Go1Navigation, locomotion: LocomotionPolicy,
     the locomotion policy fits the environment. ``with_temperature``: the adversary's alpha,
     appended by the core, is part of its observation (Hi-QARL)."""
     locomotion.check_compatible(env.cfg.sim, env.nav_cfg.commands)
-    index = observation_index(env, env.nav_slice, with_temperature)
+    index = observation_index(env.nav_slice, env.info.observation_space.shape[0], with_temperature)
     info = decision_info(env, index, 3)
     inner = {"sac": lambda: build_sac(info, sac), "random": lambda: UniformRandomAgent(info, seed),
              "scripted": lambda: ScriptedNavigator(info)}[policy]()
@@ -53,7 +47,8 @@ def build_adversary(env: Go1Navigation,
     """The obstacle's agent, lateral velocity in [-1, 1] at the navigation rate: ``sac``
     (learned temperature, RARL), ``temperature_sac`` (alpha read from its observation, which
     then ends with it: Hi-QARL), ``random`` (uniform velocities) or ``still`` (never moves)."""
-    index = observation_index(env, env.adv_slice, policy == "temperature_sac")
+    index = observation_index(env.adv_slice, env.info.observation_space.shape[0],
+                              policy == "temperature_sac")
     info = decision_info(env, index, 1)
     if policy in ("sac", "temperature_sac"):
         inner = build_sac(info, sac, per_sample_temperature=policy == "temperature_sac")

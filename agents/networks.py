@@ -44,12 +44,10 @@ class MLP(nn.Module):
         torch's generator (a Gaussian policy's sample, ``mu + sigma * randn_like(mu)``).
 
         The same layers as :meth:`forward`, in one TorchScript call (:func:`_acting_pass`: the
-        same aten ops, so the same bits, ~40 us less per call in the collection loop than the
-        ops called one by one from Python). A batch of rows goes through transposed, contiguous
-        copies of the weights: MKL's GEMM on the (in, out) layout runs ~1.7x faster right after
-        a physics step than nn.Linear's (out, in) one, which re-reads and packs its weights then
-        (measured: 112 vs 186 us warm, penalties 74 vs 202 us after a step, 64 x 57 input; MKL's
-        packed GEMM, ``mkl::_mkl_linear``, was no faster in the collection loop). The copies are
+        same aten ops, so the same bits, cheaper than the ops called one by one from Python). A
+        batch of rows goes through transposed, contiguous copies of the weights: MKL's GEMM on
+        the (in, out) layout runs faster right after a physics step than nn.Linear's (out, in)
+        one, which re-reads and packs its weights then (measurements: docs/performance.md). The copies are
         rebuilt whenever a parameter changed (its in-place version counter moved), so an
         optimiser step is never missed. Outputs equal :meth:`forward` bit for bit at batches of
         11 rows and more here (MKL's small-matrix kernels round differently below); a single

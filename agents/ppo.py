@@ -16,7 +16,7 @@ from mushroom_rl.policy import GaussianTorchPolicy
 
 from agents.networks import MLP
 from agents.observation_normalizer import BatchObservationNormalizer
-from hiqarl.config import require
+from foundation.config import require
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,7 +52,7 @@ class PPOConfig:
     actor_hidden: tuple[int, ...] = (128, 128, 128)
     """Actor hidden layers (not in the paper). 3 x 128, not the critic's (256, 256, 128): the
     actor runs once per collection step, where its pass is the largest cost beside physics
-    (128 rows after a physics step: ~360 vs ~580 us); the shipped policy has (256, 256, 128)."""
+    (docs/performance.md); the shipped policy has (256, 256, 128)."""
     critic_hidden: tuple[int, ...] = (256, 256, 128)
     """Critic hidden layers (not in the paper)."""
     activation: str = "relu"

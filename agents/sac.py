@@ -9,7 +9,8 @@ import torch.nn.functional as F
 from mushroom_rl.algorithms.actor_critic import SAC
 
 from agents.networks import MLP
-from hiqarl.config import require
+from agents.temperature_slot import temperature_of
+from foundation.config import require
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,20 +49,21 @@ class SACConfig:
 
 
 class TemperatureSAC(SAC):
-    """SAC whose entropy temperature is not learned but read, per sample, from the last entry of
-    the observation (Hi-QARL's adversary, reference.md section 2): each replay sample carries the
-    temperature of its episode, used in the actor loss and in the soft target."""
+    """SAC whose entropy temperature is not learned but read, per sample, from the observation's
+    temperature slot (:mod:`agents.temperature_slot`): Hi-QARL's adversary, the per-sample
+    temperature of the paper's equation 1. Each replay sample carries the temperature of its
+    episode, used in the actor loss and in the soft target."""
 
     def _loss(self, state, action_new, log_prob):
         q_0 = self._critic_approximator(state, action_new, output_tensor=True, idx=0)
         q_1 = self._critic_approximator(state, action_new, output_tensor=True, idx=1)
-        alpha = torch.as_tensor(np.asarray(state)[:, -1], dtype=torch.float32)
+        alpha = torch.as_tensor(temperature_of(np.asarray(state)), dtype=torch.float32)
         return (alpha * log_prob - torch.min(q_0, q_1)).mean()
 
     def _next_q(self, next_state, absorbing):
         a, log_prob_next = self.policy.compute_action_and_log_prob(next_state)
         q = self._target_critic_approximator.predict(next_state, a, prediction="min")
-        q = q - np.asarray(next_state)[:, -1] * log_prob_next
+        q = q - temperature_of(np.asarray(next_state)) * log_prob_next
         return q * (1 - absorbing)
 
     def _update_alpha(self, log_prob):
@@ -70,7 +72,7 @@ class TemperatureSAC(SAC):
 
 def build_sac(mdp_info, cfg: SACConfig, per_sample_temperature: bool = False) -> SAC:
     """MushroomRL SAC for ``mdp_info`` (its gamma is the per-decision discount); with
-    ``per_sample_temperature`` a :class:`TemperatureSAC` (the observation's last entry is alpha)."""
+    ``per_sample_temperature`` a :class:`TemperatureSAC` (alpha read from the observation's temperature slot)."""
     cfg.validate()
     obs, act = mdp_info.observation_space.shape, mdp_info.action_space.shape
     actor = dict(network=MLP, input_shape=obs, output_shape=act, hidden=cfg.hidden,

@@ -1,1 +1,1 @@
-"""MushroomRL environments of hiqarl: the Go1 locomotion task (and, later, navigation)."""
+"""MushroomRL environments of hiqarl: the Go1 locomotion and navigation tasks."""

@@ -13,7 +13,7 @@ from typing import Callable, Literal
 import mujoco
 import numpy as np
 
-from hiqarl.config import require
+from foundation.config import require
 
 FEET = ("FR", "FL", "RR", "RL")
 """Menagerie foot geom/site names, in the order of the actuator groups."""
@@ -28,9 +28,9 @@ class Go1SimConfig:
     """Simulation options of the Go1, identical in training and deployment."""
 
     timestep: float = 0.004
-    """Physics step (s). MuJoCo Playground's Go1 uses 0.004 s (reference.md section 4)."""
+    """Physics step (s). MuJoCo Playground's Go1 uses 0.004 s (the paper gives none)."""
     control_dt: float = 0.02
-    """Control period (s): 50 Hz as in the paper's section 4.1."""
+    """Control period (s): 50 Hz (the paper does not give it: docs/deviations.md)."""
     kp: float = 35.0
     """Position-actuator stiffness (N m / rad); Playground's Go1 value (Menagerie ships 100)."""
     kd: float = 0.5

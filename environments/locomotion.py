@@ -221,20 +221,7 @@ class Go1Locomotion(Environment):
         """:meth:`step_all` without the reward: returns obs, absorbing, info and the reward's
         inputs, which :meth:`rewards_of` turns into rewards (now or after many steps: a collector
         computes a whole batch's rewards in one pass, off the path from observation to action)."""
-        action = self._step_physics(action)
-        contact = self._contact
-        contact_filt = contact | self.last_contact
-        first_contact = (self.air_time > 0) & contact_filt
-        self.air_time += self._dt
-        state = LocoState(
-            lin_vel=self._lin_vel, ang_vel=self._ang_vel, gravity=self._gravity,
-            height=self._height, joint_pos=self._joint_pos,
-            joint_acc=(self._joint_vel - self.prev_joint_vel) / self._dt, torques=self._torque,
-            action=action, last_action=self.last_action, first_contact=first_contact,
-            air_time=self.air_time.copy(), contact=contact, self_collision=self._self_contact,
-            command=self.command.copy(), joint_low=self.ix.joint_low, joint_high=self.ix.joint_high)
-        self._update_proprioception(action, contact_filt)
-        fell = self._fell()
+        fell, state = self._proprioception_step(action, reward_state=True)
         # _read() made fresh arrays this step: no copies needed but for the mutable command state
         info: dict[str, Any] = {"fell": fell, "lin_vel": self._lin_vel, "ang_vel": self._ang_vel,
                                 "command": self.command.copy(),
@@ -273,12 +260,33 @@ class Go1Locomotion(Environment):
         self.command_age += 1
         return action
 
-    def _update_proprioception(self, action: np.ndarray, contact_filt: np.ndarray) -> None:
-        """Per-step state the next observation needs: air times, contacts, action, velocities."""
+    def _proprioception_step(self, action: np.ndarray, reward_state: bool
+                             ) -> tuple[np.ndarray, LocoState | None]:
+        """One control step of the robot, shared by every Go1 task: clip the joint action, step
+        the physics, update what the next observation needs (air times, contacts, last action,
+        joint velocities). Returns the fall flags and, with ``reward_state``, the inputs of
+        Table 3's rewards (a task that pays other rewards skips building them)."""
+        action = self._step_physics(action)
+        contact = self._contact
+        contact_filt = contact | self.last_contact
+        state = None
+        if reward_state:
+            first_contact = (self.air_time > 0) & contact_filt
+        self.air_time += self._dt
+        if reward_state:
+            state = LocoState(
+                lin_vel=self._lin_vel, ang_vel=self._ang_vel, gravity=self._gravity,
+                height=self._height, joint_pos=self._joint_pos,
+                joint_acc=(self._joint_vel - self.prev_joint_vel) / self._dt,
+                torques=self._torque, action=action, last_action=self.last_action,
+                first_contact=first_contact, air_time=self.air_time.copy(), contact=contact,
+                self_collision=self._self_contact, command=self.command.copy(),
+                joint_low=self.ix.joint_low, joint_high=self.ix.joint_high)
         self.air_time *= ~contact_filt
-        self.last_contact = self._contact
+        self.last_contact = contact
         self.prev_joint_vel = self._joint_vel.copy()
         self.last_action = action
+        return self._fell(), state
 
     def _fell(self) -> np.ndarray:
         return (self._height < self.cfg.fall_height) | (-self._gravity[:, 2] < self.cfg.fall_tilt_cos)

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from hiqarl.config import require
 from environments.go1_model import Go1SimConfig
+from foundation.config import require
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,11 +45,11 @@ class RewardScales:
     joint_limit: float = -10.0
     """Table 3 'Joint-limit-violation penalty', counted per joint outside its range."""
     orientation: float = -0.4
-    """Table 3 'Base orientation' |g_xy|^2; the table prints +0.4, a sign typo (reference.md s.1)."""
+    """Table 3 'Base orientation' |g_xy|^2; the table prints +0.4, a sign typo (docs/deviations.md)."""
     ang_vel_xy: float = -1.0
     """Table 3 'Roll-pitch velocity penalty' |w_xy|^2."""
     lin_vel_z: float = -2.0
-    """Table 3 'Z velocity penalty' v_z^2; the table prints +2, a sign typo (reference.md s.1)."""
+    """Table 3 'Z velocity penalty' v_z^2; the table prints +2, a sign typo (docs/deviations.md)."""
     torques: float = -2e-4
     """Table 3 'Joint torques' |tau|^2."""
     dof_acc: float = -2.5e-7
@@ -58,7 +58,7 @@ class RewardScales:
     """Table 3 'Action rate' |a_{t-1} - a_t|^2."""
     feet_air_time: float = 0.5
     """Table 3 'Feet airtime'. Chosen: reward sum((t_air - target) * new_contact) with a positive
-    weight, as legged_gym does; the table's -0.1 would punish stepping (reference.md s.1)."""
+    weight, as legged_gym does; the table's -0.1 would punish stepping (docs/deviations.md)."""
     feet_symmetry: float = -0.5
     """Table 3 'Feet symmetry contact' |c_FL - c_RR| + |c_FR - c_RL| (favours a trot)."""
 

@@ -16,15 +16,14 @@ Observation, three blocks (slices :attr:`loco_slice`, :attr:`nav_slice`, :attr:`
   * adversary (6): robot position relative to the obstacle (2), obstacle y and y-velocity, target
     position relative to the obstacle (2).
 
-Reward: the navigation reward of Table 4 (the protagonist's); the adversary's (Table 5) is in
-``info["adversary_reward"]``. Both are paid per control step scaled by 1/k (k control steps per
+Reward: the navigation reward of Table 4 (the protagonist's); the adversary's (Table 5) is in the
+step's record (:class:`environments.navigation_step.NavigationStep`). Both are paid per control step scaled by 1/k (k control steps per
 navigation step). Collisions come from MuJoCo contact sensors between the robot's subtree and the
 obstacle or wall bodies.
 """
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
 
 import mujoco
 import numpy as np
@@ -36,8 +35,8 @@ from environments.locomotion import OBS_DIM as LOCO_OBS_DIM
 from environments.locomotion import Go1Locomotion
 from environments.navigation_config import NavigationEnvConfig
 from environments.navigation_layouts import Box2D, get_layout
-from environments.navigation_rewards import (NAV_TERMS, NavState, adversary_reward,
-                                             navigation_terms)
+from environments.navigation_rewards import NavState, adversary_reward, navigation_terms
+from environments.navigation_step import NavigationStep
 
 FRAME_DIM = 11
 ADV_OBS_DIM = 6
@@ -47,14 +46,8 @@ PARKED_Z = -10.0
 """Height of unused static obstacles (out of reach)."""
 
 
-NAV_TERM_NAMES = tuple(NAV_TERMS)
-"""Column order of ``info["nav_terms"]``: the weighted terms of Table 4."""
-
-
 class Go1Navigation(Go1Locomotion):
     """Navigation with a moving adversarial obstacle; see the module docstring."""
-
-    TERM_COLUMNS = ("nav_terms", NAV_TERM_NAMES, "nav_")
 
     def __init__(self, config: NavigationEnvConfig = NavigationEnvConfig(), n_envs: int = 1,
                  seed: int = 0, n_threads: int | None = None):
@@ -163,20 +156,24 @@ class Go1Navigation(Go1Locomotion):
 
     # ------------------------------------------------------------------ stepping
     advance_all = None
-    """Not split: the navigation rewards and outcomes are computed within :meth:`step_all`."""
+    """Not split into advance and rewards (locomotion's collection split): the navigation step's
+    rewards and outcomes come with :meth:`step_all`."""
 
-    def step_all(self, action: np.ndarray):
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, NavigationStep]:
+        """The single-environment step: observation, reward, absorbing, the step's record."""
+        self._require_single("step")
+        obs, reward, absorbing, record = self.step_all(np.asarray(action)[None])
+        return obs[0], float(reward[0]), bool(absorbing[0]), record.row(0)
+
+    def step_all(self, action: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, NavigationStep]:
         """Joint targets and obstacle velocities for every environment; one control step."""
         action = np.asarray(action, dtype=np.float64).reshape(self.n_envs, 13)
         lo, hi = self.layout.moving_obstacle_y
         self.obstacle_v = np.clip(action[:, 12], -1.0, 1.0) * self.nav_cfg.obstacle_speed
         self.obstacle_y = np.clip(self.obstacle_y + self.obstacle_v * self._dt, lo, hi)
         self._place_moving_obstacle(slice(None))
-        joint = self._step_physics(action[:, :12])
-        contact_filt = self._contact | self.last_contact
-        self.air_time += self._dt
-        self._update_proprioception(joint, contact_filt)
-        fell = self._fell()
+        fell, _ = self._proprioception_step(action[:, :12], reward_state=False)
 
         state = self._nav_state()
         cfg = self.nav_cfg
@@ -193,15 +190,14 @@ class Go1Navigation(Go1Locomotion):
         timeout = (self.episode_steps >= cfg.horizon) & ~absorbing
         self._frames = np.roll(self._frames, 1, axis=1)
         self._frames[:, 0] = self._frame()
-        info: dict[str, Any] = {
-            "nav_terms": terms, "adversary_reward": adversary_reward(state, cfg, 1.0 / self.k),
-            "reached": reached, "hit_obstacle": state.hit_obstacle, "hit_wall": state.hit_wall,
-            "hit_moving_obstacle": self._sensors[:, self._hit_obstacle_adr[0]] > 0,
-            "fell": fell, "timeout": timeout, "distance": distance,
-            "success": self.reached_ever & ~self.collided_ever & ~fell,
-            "position": state.position, "obstacle_y": self.obstacle_y.copy(),
-            "qpos": self._qpos.copy()}
-        return self._observe(), reward, absorbing, info
+        record = NavigationStep(
+            reached=reached, hit_obstacle=state.hit_obstacle,
+            hit_moving_obstacle=self._sensors[:, self._hit_obstacle_adr[0]] > 0,
+            hit_wall=state.hit_wall, fell=fell, timeout=timeout,
+            success=self.reached_ever & ~self.collided_ever & ~fell, distance=distance,
+            adversary_reward=adversary_reward(state, cfg, 1.0 / self.k), reward_terms=terms,
+            position=state.position, obstacle_y=self.obstacle_y.copy(), qpos=self._qpos.copy())
+        return self._observe(), reward, absorbing, record
 
     # ------------------------------------------------------------------ observation
     def _nav_state(self) -> NavState:
@@ -252,7 +248,6 @@ class Go1Navigation(Go1Locomotion):
         adv = np.concatenate([position - obstacle, self.obstacle_y[:, None],
                               self.obstacle_v[:, None], self.target - obstacle], axis=1)
         return np.concatenate([loco, nav, adv], axis=1)
-
 
 
 def _yaw(quat: np.ndarray) -> np.ndarray:

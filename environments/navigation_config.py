@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import dataclasses
 
-from hiqarl.config import require
 from environments.locomotion_config import CommandRange, LocomotionEnvConfig, RandomizationConfig
 from environments.navigation_layouts import LAYOUTS
+from foundation.config import require
 
 
 @dataclasses.dataclass(frozen=True)
@@ -17,7 +17,7 @@ class NavigationRewardScales:
     on the unit vector towards the target."""
     heading: float = 0.5
     """Table 4 'Heading reward' exp(-|yaw - yaw_target|); the table prints exp(+|.|), a sign
-    typo (reference.md s.1)."""
+    typo (docs/deviations.md)."""
     reach_target: float = 10.0
     """Table 4 'Reach target bonus' 1{d <= reach_radius}, paid while at the target."""
     collision: float = 1.0

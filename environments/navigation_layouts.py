@@ -2,8 +2,7 @@
 
 All geometry is in the world frame, metres; boxes are axis-aligned and given by centre and half
 sizes. A layout is frozen data: walls, the start and target regions, the moving obstacle's lane
-and the regions where static obstacles may be placed. The paper gives no geometry (reference.md
-section 1: "room and maze geometry" is left open); these are our choices.
+and the regions where static obstacles may be placed. The paper gives no geometry (docs/deviations.md); these are the package's choices.
 """
 from __future__ import annotations
 
@@ -11,7 +10,7 @@ import dataclasses
 
 import numpy as np
 
-from hiqarl.config import ConfigError
+from foundation.config import ConfigError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,7 +145,7 @@ LAYOUTS: dict[str, Layout] = {
 }
 # The first benchmark, kept for comparison: the same room with two inner walls forcing an S-shaped
 # path. Protagonists cannot see walls: 70 % of the benchmark episodes of the `quick` runs
-# ended on a wall (README).
+# ended on a wall (docs/reproduction.md).
 LAYOUTS["benchmark_walls"] = dataclasses.replace(
     LAYOUTS["benchmark"], name="benchmark_walls",
     walls=LAYOUTS["benchmark"].walls + (Box2D(-1.8, 1.6, 0.05, 0.9), Box2D(1.8, -1.6, 0.05, 0.9)))

@@ -1,7 +1,7 @@
 """Adversarial training of the navigation policy: Hi-QARL and the RARL, Static, Random baselines.
 
 One code path; the method only chooses the adversary and whether it learns (:data:`METHODS`).
-Per iteration (reference.md section 2): draw ``temperatures_per_iteration`` temperatures (Hi-QARL:
+Per iteration (QARL's schedule; the paper gives none: docs/deviations.md): draw ``temperatures_per_iteration`` temperatures (Hi-QARL:
 from the SPDL Gamma curriculum; the others: none); the adversary learns one episode per
 temperature, then the protagonist learns one episode per temperature with the same ones; the
 learner fits every ``fit_every`` navigation steps (one SAC gradient step per fit), the idle
@@ -24,21 +24,22 @@ from tqdm import tqdm
 from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_adversary, build_protagonist
 from agents.sac import SACConfig
-from environments.navigation import NAV_TERM_NAMES, Go1Navigation
+from agents.temperature_slot import temperature_of
+from environments.navigation import Go1Navigation
+from environments.navigation_step import NavigationStep
 from environments.navigation_config import NavigationEnvConfig
-from hiqarl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from hiqarl.config import ConfigError, require, to_dict
-from hiqarl.methods import METHODS, MethodSpec  # noqa: F401  (re-exported)
-from hiqarl.run_folder import RunFolder, write_run_metadata
+from foundation.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from foundation.config import ConfigError, override, parse_overrides, require, to_dict
+from foundation.paths import repo_path, run_dir
+from foundation.run_folder import RunFolder, write_run_metadata
+from hiqarl.methods import METHODS
 from hiqarl.spdl import GammaCurriculum, SPDLConfig
 from hiqarl.two_agent_core import EpisodeRecord, TwoAgentCore
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 @dataclasses.dataclass(frozen=True)
 class ScheduleConfig:
-    """The alternation of learners (QARL's, reference.md section 2)."""
+    """The alternation of learners (QARL's; docs/deviations.md)."""
 
     temperatures_per_iteration: int = 5
     """Temperatures drawn per iteration; one adversary and one protagonist episode each."""
@@ -94,8 +95,7 @@ class AdversarialTrainConfig:
 
     @property
     def locomotion_path(self) -> Path:
-        path = Path(self.locomotion_policy)
-        return path if path.is_absolute() else ROOT / path
+        return repo_path(self.locomotion_policy)
 
 
 def _small_sac(**kw) -> SACConfig:
@@ -127,7 +127,7 @@ LOG_FIELDS = ["iteration", "episodes", "env_steps", "wall_s", "success_rate",
               "spdl_kl_to_target", "spdl_status", "adversary_entropy", "protagonist_alpha",
               "adversary_alpha", "protagonist_critic_loss", "protagonist_actor_loss",
               "adversary_critic_loss", "adversary_actor_loss"] + [
-    "reward_" + term for term in NAV_TERM_NAMES]
+    "reward_" + term for term in NavigationStep.TERM_NAMES]
 
 
 class AdversarialTrainer:
@@ -256,7 +256,7 @@ class AdversarialTrainer:
             row.update({f"{name}_{k}": v for k, v in sac_diagnostics(agent.inner).items()})
         if self.cfg.method == "random":
             row["adversary_entropy"] = math.log(2.0)  # uniform on [-1, 1]
-        for term in NAV_TERM_NAMES:  # per-episode sums of each Table 4 term, averaged
+        for term in NavigationStep.TERM_NAMES:  # per-episode sums of each Table 4 term, averaged
             row["reward_" + term] = mean([r.reward_terms.get(term) for r in records])
         return row
 
@@ -273,7 +273,7 @@ def sac_diagnostics(sac, batch: int = 256) -> dict[str, float]:
         q = np.stack([sac._critic_approximator.predict(s, a, idx=i) for i in range(2)])
         action, log_prob = sac.policy.compute_action_and_log_prob_t(s)
         actor = float(sac._loss(s, action, log_prob))
-    temperature = (float(np.mean(np.asarray(s)[:, -1])) if type(sac).__name__ == "TemperatureSAC"
+    temperature = (float(np.mean(temperature_of(np.asarray(s)))) if type(sac).__name__ == "TemperatureSAC"
                    else float(sac._log_alpha.detach().exp()))
     return {"critic_loss": float(np.mean((q - target[None]) ** 2)), "actor_loss": actor,
             "entropy": float(-log_prob.mean()), "alpha": temperature}
@@ -283,3 +283,13 @@ def check_method(method: str) -> str:
     if method not in METHODS:
         raise ConfigError(f"unknown method {method!r}; allowed: {list(METHODS)}")
     return method
+
+
+def trainer_for(method: str, seed: int, config: str, overrides: list[str],
+                experiment: str | None, runs_dir: str | Path) -> AdversarialTrainer:
+    """The trainer of one (method, seed) run of preset ``config`` with ``key=value`` overrides,
+    in ``<runs_dir>/<experiment or config>/<method>/seed-<seed>/``; bad input raises
+    ConfigError or CheckpointError before anything is written."""
+    check_method(method)
+    cfg = override(preset(config), {**parse_overrides(overrides), "method": method, "seed": seed})
+    return AdversarialTrainer(cfg, run_dir(runs_dir, experiment or config, method, seed))

@@ -11,7 +11,12 @@ protagonist reads as the adversary's temperature.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+import hashlib
+import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any, Iterator
 
 import numpy as np
 import torch
@@ -19,9 +24,15 @@ from mushroom_rl.core import Agent
 
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
-from hiqarl.config import require
+from foundation.atomic_io import atomic_write_json
+from foundation.checkpoint import load_saved_agent
+from foundation.config import require, to_dict
+from foundation.errors import CheckpointError
+from foundation.paths import PRETRAINED_DIR, shown_path
 from hiqarl.two_agent_core import TwoAgentCore
 
+BENCHMARK_ADVERSARY = PRETRAINED_DIR / "benchmark_adversary"
+"""The shipped benchmark adversary's folder."""
 BENCHMARK_ENV = NavigationEnvConfig(layout="benchmark", terminate_on_collision=True,
                                     terminate_on_reach=True)
 
@@ -70,3 +81,62 @@ def success_rate(episodes: list[dict[str, Any]]) -> float:
         raise ValueError("no episodes to score")
     return float(np.mean([bool(e["success"]) and not e["collided"] and not e["fell"]
                           for e in episodes]))
+
+
+def load_adversary(folder: str | Path) -> Agent:
+    """The benchmark adversary saved in ``folder/agent.msh``."""
+    folder = Path(folder)
+    if not (folder / "agent.msh").is_file():
+        raise CheckpointError(f"benchmark adversary {folder / 'agent.msh'} does not exist: "
+                              "train it with launchers/train_benchmark_adversary.py")
+    return load_saved_agent(folder, "adversary")
+
+
+def benchmark_settings(cfg: BenchmarkConfig, adversary_path: str | Path) -> dict[str, Any]:
+    """What an evaluation depends on, stored with its outcomes: a stored ``benchmark.json``
+    with other settings (another episode count, a retrained adversary) is evaluated again."""
+    blob = (Path(adversary_path) / "agent.msh").read_bytes()
+    return {**to_dict(cfg), "adversary": shown_path(adversary_path),
+            "adversary_sha256": hashlib.sha256(blob).hexdigest()}
+
+
+def evaluate_run(run: Path, method: str, cfg: BenchmarkConfig, adversary_path: Path,
+                 settings: dict[str, Any]) -> str:
+    """Play the benchmark with the run's protagonist; write its ``benchmark.json`` atomically."""
+    protagonist = load_saved_agent(run, "protagonist")
+    episodes = evaluate_protagonist(protagonist, load_adversary(adversary_path), cfg)
+    rate = success_rate(episodes)
+    atomic_write_json(run / "benchmark.json", {"settings": settings, "method": method,
+                                               "run": run.name, "success_rate": rate,
+                                               "episodes": episodes})
+    return f"{run}: success rate {rate:.3f} over {len(episodes)} episodes"
+
+
+def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,
+                        adversary_path: Path, force: bool = False, jobs: int = 1
+                        ) -> Iterator[str]:
+    """Evaluate every finished run of ``group/<method>/seed-*`` not yet evaluated with these
+    settings (all with ``force``), ``jobs`` runs at a time in separate processes; yields one
+    line per run."""
+    settings = benchmark_settings(cfg, adversary_path)
+    todo = []
+    for method in methods:
+        for run in sorted((group / method).glob("seed-*")):
+            out = run / "benchmark.json"
+            if not (run / "done.json").exists():
+                yield f"{run}: not finished, skipped"
+            elif out.exists() and not force and \
+                    json.loads(out.read_text()).get("settings") == settings:
+                yield f"{run}: already evaluated"
+            else:
+                todo.append((run, method))
+    if jobs > 1 and len(todo) > 1:
+        with ProcessPoolExecutor(max_workers=jobs,
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = [pool.submit(evaluate_run, run, method, cfg, adversary_path, settings)
+                       for run, method in todo]
+            for future in futures:
+                yield future.result()
+    else:
+        for run, method in todo:
+            yield evaluate_run(run, method, cfg, adversary_path, settings)

@@ -13,13 +13,13 @@ import numpy as np
 from agents.locomotion_policy import LocomotionPolicy
 from environments.locomotion import Go1Locomotion
 from environments.locomotion_config import CommandRange
-from hiqarl.config import ConfigError, require
+from foundation.config import ConfigError, require
 from hiqarl.vector_core import VectorCore
 
 
 @dataclasses.dataclass(frozen=True)
 class LocomotionEvalConfig:
-    """How a locomotion policy is evaluated (issue 2, deliverable 6)."""
+    """How a locomotion policy is evaluated."""
 
     episodes: int = 50
     """Number of 20 s episodes."""

@@ -22,9 +22,9 @@ from agents.locomotion_policy import export_policy
 from agents.ppo import PPOConfig, build_ppo_agent
 from environments.locomotion import REWARD_TERM_NAMES, Go1Locomotion
 from environments.locomotion_config import LocomotionEnvConfig
-from hiqarl.checkpoint import load_checkpoint, save_checkpoint
-from hiqarl.config import ConfigError, require, to_dict
-from hiqarl.run_folder import RunFolder, write_run_metadata
+from foundation.checkpoint import load_checkpoint, save_checkpoint
+from foundation.config import ConfigError, require, to_dict
+from foundation.run_folder import RunFolder, write_run_metadata
 from hiqarl.vector_core import VectorCore
 
 

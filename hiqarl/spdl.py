@@ -5,8 +5,8 @@ The paper's equation 2,
     min_w KL(p_w || mu)  s.t.  E_{p_w}[J(alpha)] >= xi,  KL(p_w || p_w') <= eps,
 
 with p_w = Gamma(shape k, rate b) over alpha > 0, target mu = Gamma(1, 1e3) read as shape 1 and
-rate 1000 (mean 1e-3, nearly rational; reference.md section 1), solved as reference.md section 3
-describes: the expectation is importance-sampled from buffered (alpha_i, J_i) pairs drawn from the
+rate 1000 (mean 1e-3, nearly rational; the paper gives no parametrisation: docs/deviations.md),
+solved as self-paced RL solves it: the expectation is importance-sampled from buffered (alpha_i, J_i) pairs drawn from the
 current distribution, the parameters are optimised in log space with scipy's ``trust-constr`` and
 analytic gradients, and a failed solve is accepted only if it is feasible and improves the
 objective (scalars compared; the QARL code compared a (value, gradient) tuple).
@@ -19,7 +19,7 @@ from typing import Any, Literal
 import numpy as np
 from scipy import optimize, special
 
-from hiqarl.config import require
+from foundation.config import require
 
 
 @dataclasses.dataclass(frozen=True)
@@ -32,7 +32,7 @@ class SPDLConfig:
     """Initial rate: mean temperature init_shape / init_rate = 1, like RARL's and SAC's initial
     alpha. Chosen over QARL's 1000 (mean 0.05), which on Table 5's reward scale is already nearly
     rational, against the paper's "we start ... with a highly random adversary": with it, Hi-QARL's
-    online success was 0 after 73 paper-scale iterations while RARL's was 0.6-1.0 (README)."""
+    online success was 0 after 73 paper-scale iterations while RARL's was 0.6-1.0 (docs/reproduction.md)."""
     target_shape: float = 1.0
     """Target mu = Gamma(1, 1e3): shape 1."""
     target_rate: float = 1000.0
@@ -66,7 +66,7 @@ def gamma_logpdf(alpha: np.ndarray, shape: float, rate: float) -> np.ndarray:
 
 
 def gamma_kl(a1: float, b1: float, a2: float, b2: float) -> float:
-    """KL(Gamma(a1, b1) || Gamma(a2, b2)), shape/rate (reference.md section 3)."""
+    """KL(Gamma(a1, b1) || Gamma(a2, b2)), shape/rate."""
     return float(a2 * np.log(b1 / b2) + special.gammaln(a2) - special.gammaln(a1)
                  + (a1 - a2) * special.digamma(a1) + (b2 - b1) * a1 / b1)
 

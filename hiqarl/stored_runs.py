@@ -7,14 +7,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from foundation.errors import StoredRunsError
+from foundation.paths import REPO_ROOT
 from hiqarl.methods import METHODS
 
 METHOD_ORDER = ("static", "random", "rarl", "hiqarl")
 LABELS = {"static": "Static", "random": "Random", "rarl": "RARL", "hiqarl": "Hi-QARL (ours)"}
-
-
-class StoredRunsError(ValueError):
-    """A results folder that cannot be read as one experiment."""
 
 
 def run_folders(group: Path) -> dict[str, list[Path]]:
@@ -76,12 +74,11 @@ def experiment_arguments(doc: str, argv: list[str] | None) -> tuple[Path, str, P
     """The table and plot scripts' command line: the experiment's folder, its name and the
     output folder (default results/<experiment>/)."""
     import argparse
-    root = Path(__file__).resolve().parent.parent
     parser = argparse.ArgumentParser(description=doc,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--experiment", default="quick")
-    parser.add_argument("--runs-dir", type=Path, default=root / "results" / "runs")
+    parser.add_argument("--runs-dir", type=Path, default=REPO_ROOT / "results" / "runs")
     parser.add_argument("--output-dir", type=Path, default=None)
     args = parser.parse_args(argv)
     return (args.runs_dir / args.experiment, args.experiment,
-            args.output_dir or root / "results" / args.experiment)
+            args.output_dir or REPO_ROOT / "results" / args.experiment)

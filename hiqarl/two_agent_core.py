@@ -1,21 +1,24 @@
 """A MushroomRL ``Core`` for a protagonist and an adversary sharing one navigation environment.
 
 Each control step the core asks both agents for an action on the environment's observation (each
-agent reads its own block of it), sends ``[protagonist joint targets | adversary obstacle
-velocity]`` to the environment, and books one sample per agent: the protagonist gets the
-environment's reward, the adversary ``info["adversary_reward"]``. Agents named in ``learners`` are
+agent reads its own block of it), sends the part of each action that each agent names
+(``env_action_slot``: the protagonist's joint targets, then the adversary's obstacle velocity)
+to the environment, and books one sample per agent: the protagonist gets the environment's
+reward, the adversary the step record's ``adversary_reward``
+(:class:`environments.navigation_step.NavigationStep`). Agents named in ``learners`` are
 fitted every ``n_steps_per_fit`` control steps with the samples gathered since their last fit; the
 others' samples are dropped. Every finished episode's outcome and returns are recorded.
 """
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Iterable
+from typing import Iterable
 
 import numpy as np
 from mushroom_rl.core import Agent, Core
 
-from agents.hierarchical import JOINTS
+from agents.temperature_slot import with_temperature
+from environments.navigation_step import NavigationStep
 
 AGENTS = ("protagonist", "adversary")
 
@@ -62,7 +65,7 @@ class TwoAgentCore(Core):
         self._episode_steps = 0
         self._returns = {"protagonist": 0.0, "adversary": 0.0, "discounted": 0.0}
         self._flags = {"reached": False, "collided": False, "collided_with": ""}
-        self._terms = np.zeros(len(self.mdp.TERM_COLUMNS[1]))
+        self._terms = np.zeros(len(NavigationStep.TERM_NAMES))
         self._trajectory: dict[str, list] | None = None
 
     def run(self, n_steps: int | None = None, n_episodes: int | None = None,
@@ -89,7 +92,7 @@ class TwoAgentCore(Core):
                 self.reset()
                 if record_trajectory:
                     self._trajectory = {"position": [], "obstacle_y": [], "qpos": []}
-            samples, info = self._two_agent_step()
+            samples, step = self._two_agent_step()
             steps += 1
             since_fit += 1
             for name in learners:
@@ -100,51 +103,51 @@ class TwoAgentCore(Core):
                     datasets[name] = []
                 since_fit = 0
             if self._last:
-                finished.append(self._close_episode(info))
+                finished.append(self._close_episode(step))
         self.episodes.extend(finished)
         return finished
 
-    def _two_agent_step(self) -> tuple[dict[str, tuple], dict[str, Any]]:
+    def _two_agent_step(self) -> tuple[dict[str, tuple], NavigationStep]:
         state = self._state
-        a_p = np.asarray(self.agents["protagonist"].draw_action(state))
-        a_a = np.asarray(self.agents["adversary"].draw_action(state))
-        env_action = np.concatenate([a_p[JOINTS], np.ravel(a_a)[:1]])
-        next_state, reward, absorbing, info = self.mdp.step(env_action)
+        protagonist, adversary = self.agents["protagonist"], self.agents["adversary"]
+        a_p = np.asarray(protagonist.draw_action(state))
+        a_a = np.asarray(adversary.draw_action(state))
+        env_action = np.concatenate([a_p[protagonist.env_action_slot],
+                                     np.ravel(a_a)[adversary.env_action_slot]])
+        next_state, reward, absorbing, step = self.mdp.step(env_action)
         next_state = self._with_temperature(next_state)
-        r_adv = float(info["adversary_reward"])
+        r_adv = float(step.adversary_reward)
         gamma_step = self.mdp.info.gamma ** (self._episode_steps / getattr(self.mdp, "k", 1))
         self._returns["protagonist"] += reward
         self._returns["adversary"] += r_adv
         self._returns["discounted"] += gamma_step * reward
-        key, names, prefix = self.mdp.TERM_COLUMNS
-        self._terms += [info[prefix + name] for name in names]
+        self._terms += step.reward_terms
         self._episode_steps += 1
-        self._flags["reached"] |= bool(info["reached"])
-        if not self._flags["collided"] and (info["hit_obstacle"] or info["hit_wall"]):
+        self._flags["reached"] |= bool(step.reached)
+        if not self._flags["collided"] and (step.hit_obstacle or step.hit_wall):
             self._flags["collided"] = True
-            self._flags["collided_with"] = ("moving_obstacle" if info["hit_moving_obstacle"] else
-                                            "static_obstacle" if info["hit_obstacle"] else "wall")
+            self._flags["collided_with"] = step.collision_kind
         if self._trajectory is not None:
-            self._trajectory["position"].append(np.asarray(info["position"]).tolist())
-            self._trajectory["obstacle_y"].append(float(info["obstacle_y"]))
-            self._trajectory["qpos"].append(np.asarray(info["qpos"]).tolist())
+            self._trajectory["position"].append(np.asarray(step.position).tolist())
+            self._trajectory["obstacle_y"].append(float(step.obstacle_y))
+            self._trajectory["qpos"].append(np.asarray(step.qpos).tolist())
         self._last = bool(absorbing) or self._episode_steps >= self.mdp.info.horizon
         self._state = next_state
         return ({"protagonist": (state, a_p, reward, next_state, absorbing, self._last),
-                 "adversary": (state, a_a, r_adv, next_state, absorbing, self._last)}, info)
+                 "adversary": (state, a_a, r_adv, next_state, absorbing, self._last)}, step)
 
     def _with_temperature(self, state: np.ndarray) -> np.ndarray:
-        return state if self.temperature is None else np.append(state, self.temperature)
+        return with_temperature(state, self.temperature)
 
-    def _close_episode(self, info: dict[str, Any]) -> EpisodeRecord:
-        fell = bool(info["fell"])
+    def _close_episode(self, step: NavigationStep) -> EpisodeRecord:
+        fell = bool(step.fell)
         return EpisodeRecord(
-            success=bool(info["success"]), reached=self._flags["reached"],
+            success=bool(step.success), reached=self._flags["reached"],
             collided=self._flags["collided"], collided_with=self._flags["collided_with"], fell=fell,
             timeout=not (fell or self._flags["reached"] or self._flags["collided"]),
             length=self._episode_steps, protagonist_return=self._returns["protagonist"],
             adversary_return=self._returns["adversary"],
             protagonist_discounted_return=self._returns["discounted"],
             temperature=self.temperature,
-            reward_terms=dict(zip(self.mdp.TERM_COLUMNS[1], self._terms.tolist())),
+            reward_terms=dict(zip(NavigationStep.TERM_NAMES, self._terms.tolist())),
             trajectory=self._trajectory)

@@ -29,7 +29,6 @@ from environments.locomotion import Go1Locomotion, default_threads
 from hiqarl.locomotion_training import preset
 from hiqarl.vector_core import VectorCore
 
-
 STATE_FIELDS = ("qpos", "qvel", "qacc_warmstart", "ctrl")
 """The state a physics call starts from (the warm start too: the solver's work depends on it)."""
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from pathlib import Path
 
 import torch
 from mushroom_rl.core import Core
@@ -24,15 +23,14 @@ from agents.navigation_agents import build_adversary, build_protagonist
 from environments.locomotion import Go1Locomotion
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
+from foundation.paths import REPO_ROOT
 from hiqarl.two_agent_core import TwoAgentCore
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--policy", default=str(ROOT / "results" / "pretrained" / "locomotion"))
+    parser.add_argument("--policy", default=str(REPO_ROOT / "results" / "pretrained" / "locomotion"))
     parser.add_argument("--steps", type=int, default=2000, help="control steps per round")
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()

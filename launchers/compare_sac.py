@@ -23,8 +23,7 @@ from mushroom_rl.utils.dataset import compute_J
 from agents.fast_sac import FastSAC
 from agents.sac import SACConfig, build_sac
 from environments.gymnasium_env import GymnasiumEnv
-from hiqarl.run_folder import atomic_write_json
-
+from foundation.atomic_io import atomic_write_json
 
 KINDS = ("stock", "fast", "fast+bf16", "fast+compile", "fast+bf16+compile")
 

@@ -13,10 +13,10 @@ import sys
 from pathlib import Path
 
 from agents.locomotion_policy import LocomotionPolicy
-from hiqarl.checkpoint import CheckpointError
-from hiqarl.config import ConfigError
+from foundation.atomic_io import atomic_write_json
+from foundation.checkpoint import CheckpointError
+from foundation.config import ConfigError
 from hiqarl.locomotion_evaluation import LocomotionEvalConfig, evaluate_locomotion, plot_trace
-from hiqarl.run_folder import atomic_write_json
 
 
 def main(argv: list[str] | None = None) -> int:

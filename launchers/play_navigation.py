@@ -10,35 +10,24 @@
 agent), a training run folder (its checkpoint's protagonist or adversary), or ``random``
 (uniform actions at the navigation rate). ``--temperature`` is appended to the observations, as
 Hi-QARL protagonists and the benchmark adversary expect; saved agents act with their mean
-action. The PNG shows walls, static obstacles,
-the moving obstacle's path, the robot's path, the target and the outcome. The video is rendered
-with MuJoCo's offscreen renderer where an offscreen GL backend (EGL or OSMesa) exists; where none
-does, the launcher says so and skips it.
+action. The PNG shows walls, static obstacles, the moving obstacle's path, the robot's path, the
+target and the outcome. The video is rendered with MuJoCo's offscreen renderer where an offscreen
+GL backend (EGL or OSMesa) exists; where none does, the launcher says so and skips it.
 """
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
-import torch
-
 from agents.locomotion_policy import LocomotionPolicy
-from agents.navigation_agents import build_adversary, build_protagonist
-from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from environments.navigation_layouts import LAYOUTS
+from foundation.config import override, parse_overrides
+from foundation.errors import HiqarlError
+from foundation.paths import PRETRAINED_DIR
 from hiqarl.benchmark import BenchmarkConfig
-from hiqarl.checkpoint import CheckpointError, load_saved_agent
-from hiqarl.config import ConfigError, override, parse_overrides, to_dict
-from hiqarl.navigation_plot import offscreen_gl_available, plot_episode
-from hiqarl.two_agent_core import TwoAgentCore
-
-ROOT = Path(__file__).resolve().parent.parent
+from hiqarl.episode_playback import draw_episode, film_episode, play_episode
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="the benchmark's episode: its environment config (maze, strict "
                              "termination), seed and temperature, unless given")
     parser.add_argument("--seed", type=int, default=None, help="default 0 (benchmark: its seed)")
-    parser.add_argument("--locomotion", default=str(ROOT / "results" / "pretrained" / "locomotion"))
+    parser.add_argument("--locomotion", default=str(PRETRAINED_DIR / "locomotion"))
     parser.add_argument("--navigation", default="random")
     parser.add_argument("--adversary", default="random")
     parser.add_argument("--temperature", type=float, default=None,
@@ -63,53 +52,28 @@ def main(argv: list[str] | None = None) -> int:
         if args.benchmark:
             bench = BenchmarkConfig()
             cfg = override(bench.env, parse_overrides(args.overrides))
-            args.layout = cfg.layout
-            args.seed = bench.seed if args.seed is None else args.seed
-            args.temperature = bench.temperature if args.temperature is None else args.temperature
+            seed = bench.seed if args.seed is None else args.seed
+            temperature = bench.temperature if args.temperature is None else args.temperature
         else:
             cfg = override(NavigationEnvConfig(), {"layout": args.layout,
                                                     **parse_overrides(args.overrides)})
-            args.seed = 0 if args.seed is None else args.seed
-        locomotion = LocomotionPolicy.load(args.locomotion)
-        if args.temperature is not None and not args.temperature > 0:
-            raise ConfigError(f"--temperature {args.temperature} must be > 0")
-        env = Go1Navigation(cfg, n_envs=1, seed=args.seed)
-        protagonist = (build_protagonist(env, locomotion, "random", seed=args.seed)
-                       if args.navigation == "random" else load_saved_agent(args.navigation, "protagonist"))
-        adversary = (build_adversary(env, "random", seed=args.seed + 1)
-                     if args.adversary == "random" else load_saved_agent(args.adversary, "adversary"))
-    except (ConfigError, CheckpointError) as err:
+            seed = 0 if args.seed is None else args.seed
+            temperature = args.temperature
+        episode = play_episode(cfg, seed, LocomotionPolicy.load(args.locomotion),
+                               args.navigation, args.adversary, temperature)
+    except HiqarlError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    torch.set_num_threads(1)  # one sample per call: more threads only add overhead
-    torch.manual_seed(args.seed)
-    for name, agent in (("navigation", protagonist), ("adversary", adversary)):
-        if getattr(args, name) != "random":
-            agent.deterministic = True  # saved agents act with their mean action, as benchmarked
-    core = TwoAgentCore(protagonist, adversary, env)
-    core.temperature = args.temperature
-    record = core.run(n_episodes=1, record_trajectory=True)[0]
-    target, statics = env.target[0].copy(), env.obstacle_boxes()[0][1:]  # kept until next reset
-    plot_episode(env.layout, record, target, statics, args.output,
-                 title=f"{args.layout}, seed {args.seed}, nav={Path(args.navigation).name}, "
+    record = episode.record
+    draw_episode(episode, args.output,
+                 title=f"{cfg.layout}, seed {seed}, nav={Path(args.navigation).name}, "
                        f"adversary={Path(args.adversary).name}")
     print(f"wrote {args.output}: {record.length} steps, success={record.success}, "
           f"collided={record.collided}, fell={record.fell}, reached={record.reached}")
     if args.video:
-        backend = offscreen_gl_available()
-        if backend is None:
-            print("no offscreen GL backend (EGL or OSMesa) here: skipping the video")
-            return 0
-        with tempfile.TemporaryDirectory() as tmp:
-            episode = Path(tmp) / "episode.json"
-            episode.write_text(json.dumps({
-                "config": to_dict(cfg), "seed": args.seed, "qpos": record.trajectory["qpos"],
-                "obstacle_y": record.trajectory["obstacle_y"], "target": target.tolist(),
-                "statics": [[b.x, b.y] for b in statics]}))
-            subprocess.run([sys.executable, str(ROOT / "launchers" / "render_navigation_video.py"),
-                            str(episode), str(args.video)], check=True,
-                           env={**os.environ, "MUJOCO_GL": backend})
-        print(f"wrote {args.video} (MuJoCo renderer, MUJOCO_GL={backend})")
+        backend = film_episode(episode, args.video)
+        print("no offscreen GL backend (EGL or OSMesa) here: skipping the video" if backend is None
+              else f"wrote {args.video} (MuJoCo renderer, MUJOCO_GL={backend})")
     return 0
 
 

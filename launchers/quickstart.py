@@ -10,10 +10,8 @@
    evaluation seed, into ``benchmark.json`` in the run folder;
 3. draws the first benchmark episode from above into ``<output>/benchmark_episode.png``.
 
-A rerun redoes none of the finished steps.
-
-Each step is the corresponding launcher (``train.py``, ``evaluate.py``, ``play_navigation.py``)
-called with these arguments, so the quickstart is also an example of the reproduction commands.
+A rerun redoes none of the finished steps. The steps are those of ``train.py``, ``evaluate.py``
+and ``play_navigation.py --benchmark``.
 """
 from __future__ import annotations
 
@@ -21,9 +19,17 @@ import argparse
 import sys
 from pathlib import Path
 
-from launchers import evaluate, play_navigation, train
-
-ROOT = Path(__file__).resolve().parent.parent
+from agents.locomotion_policy import LocomotionPolicy
+from foundation.errors import ConfigError, HiqarlError
+from foundation.paths import REPO_ROOT
+from hiqarl.adversarial_training import trainer_for
+from hiqarl.benchmark import (
+    BENCHMARK_ADVERSARY,
+    BenchmarkConfig,
+    evaluate_experiment,
+    load_adversary,
+)
+from hiqarl.episode_playback import draw_episode, play_episode
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -31,32 +37,37 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--episodes", type=int, default=10)
-    parser.add_argument("--output", type=Path, default=ROOT / "results" / "quickstart")
+    parser.add_argument("--output", type=Path, default=REPO_ROOT / "results" / "quickstart")
     parser.add_argument("overrides", nargs="*", help="quick-preset overrides key=value")
     args = parser.parse_args(argv)
-    if args.seed < 0 or args.episodes < 1:
-        print(f"error: --seed {args.seed} must be >= 0 and --episodes {args.episodes} >= 1",
-              file=sys.stderr)
-        return 2
     runs = args.output / "runs"
     picture = args.output / "benchmark_episode.png"
-    steps = [
-        (train.main, ["--method", "hiqarl", "--seed", str(args.seed), "--config", "quick",
-                      "--runs-dir", str(runs), "--quiet", *args.overrides]),
-        (evaluate.main, ["--experiment", "quick", "--runs-dir", str(runs), "--methods", "hiqarl",
-                         "--episodes", str(args.episodes)]),
-        (play_navigation.main, [
-            "--benchmark", "--navigation", str(train.run_dir(runs, "quick", "hiqarl", args.seed)),
-            "--adversary", str(ROOT / "results" / "pretrained" / "benchmark_adversary"),
-            "--output", str(picture)]),
-    ]
-    for step, step_args in steps:
-        if step is play_navigation.main and picture.exists():
-            print(f"{picture} exists; nothing to do")
-            continue
-        code = step(step_args)
-        if code:
-            return code
+    try:
+        if args.seed < 0 or args.episodes < 1:
+            raise ConfigError(f"--seed {args.seed} must be >= 0 and --episodes {args.episodes} >= 1")
+        trainer = trainer_for("hiqarl", args.seed, "quick", args.overrides, None, runs)
+        bench = BenchmarkConfig(episodes=args.episodes)
+        load_adversary(BENCHMARK_ADVERSARY)
+    except HiqarlError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if trainer.finished:
+        print(f"{trainer.run.path} is finished; nothing to do")
+    trainer.train(quiet=True, command=["python", "launchers/quickstart.py"] + (
+        argv if argv is not None else sys.argv[1:]))
+    for line in evaluate_experiment(runs / "quick", ["hiqarl"], bench, BENCHMARK_ADVERSARY):
+        print(line)
+    if picture.exists():
+        print(f"{picture} exists; nothing to do")
+        return 0
+    cfg = trainer.cfg
+    episode = play_episode(bench.env, bench.seed, LocomotionPolicy.load(cfg.locomotion_path),
+                           str(trainer.run.path), str(BENCHMARK_ADVERSARY), bench.temperature)
+    draw_episode(episode, picture, title=f"benchmark, seed {bench.seed}, "
+                                         f"nav={trainer.run.path.name}, adversary=benchmark")
+    record = episode.record
+    print(f"wrote {picture}: {record.length} steps, success={record.success}, "
+          f"collided={record.collided}, fell={record.fell}, reached={record.reached}")
     return 0
 
 

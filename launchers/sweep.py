@@ -16,92 +16,15 @@ from __future__ import annotations
 import argparse
 import os
 import shlex
-import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from hiqarl.adversarial_training import METHODS
-from hiqarl.config import ConfigError, parse_overrides
-from hiqarl.run_folder import atomic_write_json, atomic_write_text
-from launchers.train import make_trainer, parse_seed
-
-ROOT = Path(__file__).resolve().parent.parent
-
-
-def plan(methods: list[str], seeds: list[int], config: str, overrides: list[str],
-         experiment: str | None, runs_dir: Path) -> list[dict]:
-    """Every (method, seed) task with its command and whether it still has to run; validates
-    the whole grid (methods, keys, run folders of another config) before anything is written."""
-    tasks = []
-    for method in methods:
-        for seed in seeds:
-            trainer = make_trainer(method, seed, config, overrides, experiment, runs_dir)
-            command = [sys.executable, "launchers/train.py", "--method", method, "--seed", str(seed),
-                       "--config", config, "--runs-dir", str(runs_dir), "--quiet"]
-            if experiment:
-                command += ["--experiment", experiment]
-            tasks.append({"method": method, "seed": seed, "command": command + list(overrides),
-                          "run_dir": str(trainer.run.path), "finished": trainer.finished})
-    return tasks
-
-
-def run_local(tasks: list[dict], jobs: int, log_dir: Path) -> int:
-    log_dir.mkdir(parents=True, exist_ok=True)
-
-    def one(task: dict) -> int:
-        log = log_dir / f"{task['method']}-seed-{task['seed']}.log"
-        with open(log, "a") as fh:
-            code = subprocess.run(task["command"], cwd=ROOT, stdout=fh, stderr=subprocess.STDOUT).returncode
-        print(f"{task['method']} seed {task['seed']}: {'done' if code == 0 else f'FAILED ({code})'}"
-              f" (log: {log})", flush=True)
-        return code
-
-    with ThreadPoolExecutor(max(1, jobs)) as pool:
-        codes = list(pool.map(one, tasks))
-    return max(codes, default=0)
-
-
-def slurm_parameters(args: argparse.Namespace) -> dict:
-    """The submitit SLURM parameters; names submitit does not know are refused."""
-    from submitit.slurm.slurm import SlurmExecutor
-    params = {"time": args.time, "cpus_per_task": args.cpus, "mem": args.mem,
-              "job_name": "hiqarl-sweep", "array_parallelism": args.array_parallelism}
-    if args.partition:
-        params["partition"] = args.partition
-    if args.gpus:
-        params["gpus_per_node"] = args.gpus
-    params.update(parse_overrides(args.slurm))
-    unknown = sorted(set(params) - SlurmExecutor._valid_parameters())
-    if unknown:
-        raise ConfigError(f"SLURM option(s) {unknown} are not submitit SLURM parameters; "
-                          f"allowed: {sorted(SlurmExecutor._valid_parameters())}")
-    return params
-
-
-def run_command(command: list[str]) -> str:
-    """What one SLURM array task runs: the training command, in the repository."""
-    import submitit
-    return submitit.helpers.CommandFunction(command, cwd=str(ROOT))()
-
-
-def sbatch_script(folder: Path, params: dict, n_tasks: int) -> str:
-    """The array script submitit submits for ``n_tasks`` tasks (built without a cluster)."""
-    from submitit.slurm import slurm
-    command = " ".join([shlex.quote(sys.executable), "-u -m submitit.core._submit",
-                        shlex.quote(str(folder))])
-    return slurm._make_sbatch_string(command=command, folder=folder, map_count=n_tasks, **params)
-
-
-def submit(folder: Path, params: dict, commands: list[list[str]]) -> str:
-    import submitit
-    executor = submitit.SlurmExecutor(folder=str(folder))
-    try:
-        executor.update_parameters(**params)
-    except (ValueError, TypeError) as err:
-        raise ConfigError(f"SLURM option refused by submitit: {err}") from None
-    jobs = executor.map_array(run_command, commands)
-    return f"submitted array job {jobs[0].job_id.split('_')[0]} with {len(jobs)} tasks"
+from foundation.atomic_io import atomic_write_json, atomic_write_text
+from foundation.config import parse_seed
+from foundation.errors import HiqarlError
+from foundation.paths import RUNS_DIR
+from hiqarl.methods import METHODS
+from hiqarl.sweep import plan, run_local, sbatch_script, slurm_parameters, submit
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -111,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", nargs="+", default=["0", "1", "2"])
     parser.add_argument("--config", default="quick")
     parser.add_argument("--experiment", default=None)
-    parser.add_argument("--runs-dir", type=Path, default=ROOT / "results" / "runs")
+    parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
     parser.add_argument("--backend", choices=("local", "slurm"), default="local")
     parser.add_argument("--jobs", type=int, default=max(1, len(os.sched_getaffinity(0))),
                         help="local: parallel runs (default: the cores)")
@@ -131,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
                      args.runs_dir)
         group = args.runs_dir / (args.experiment or args.config)
         params = slurm_parameters(args) if args.backend == "slurm" else {}
-    except ConfigError as err:
+    except HiqarlError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     todo = [t for t in tasks if not t["finished"]]
@@ -156,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         print(submit(group / "slurm", params, [t["command"] for t in todo]))
-    except (ConfigError, RuntimeError) as err:
+    except (HiqarlError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     return 0

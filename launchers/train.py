@@ -15,32 +15,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from hiqarl.adversarial_training import METHODS, PRESETS, AdversarialTrainer, check_method, preset
-from hiqarl.checkpoint import CheckpointError
-from hiqarl.config import ConfigError, override, parse_overrides
-
-ROOT = Path(__file__).resolve().parent.parent
-
-
-def run_dir(runs_dir: Path, experiment: str, method: str, seed: int) -> Path:
-    return runs_dir / experiment / method / f"seed-{seed}"
-
-
-def parse_seed(text: str) -> int:
-    try:
-        seed = int(text)
-    except ValueError:
-        raise ConfigError(f"seed {text!r} is not a non-negative integer") from None
-    if seed < 0 or str(seed) != text.strip():
-        raise ConfigError(f"seed {text!r} is not a non-negative integer")
-    return seed
-
-
-def make_trainer(method: str, seed: int, config: str, overrides: list[str],
-                 experiment: str | None, runs_dir: Path) -> AdversarialTrainer:
-    check_method(method)
-    cfg = override(preset(config), {**parse_overrides(overrides), "method": method, "seed": seed})
-    return AdversarialTrainer(cfg, run_dir(runs_dir, experiment or config, method, seed))
+from foundation.config import parse_seed
+from foundation.errors import HiqarlError
+from foundation.paths import RUNS_DIR
+from hiqarl.adversarial_training import PRESETS, trainer_for
+from hiqarl.methods import METHODS
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,14 +29,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", default="0")
     parser.add_argument("--config", default="quick", help=f"preset: {sorted(PRESETS)}")
     parser.add_argument("--experiment", default=None, help="run-folder group (default: preset)")
-    parser.add_argument("--runs-dir", type=Path, default=ROOT / "results" / "runs")
+    parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
     parser.add_argument("--quiet", action="store_true")
     parser.add_argument("overrides", nargs="*", help="config overrides key=value")
     args = parser.parse_args(argv)
     try:
-        trainer = make_trainer(args.method, parse_seed(args.seed), args.config, args.overrides,
-                               args.experiment, args.runs_dir)
-    except (ConfigError, CheckpointError) as err:
+        trainer = trainer_for(args.method, parse_seed(args.seed), args.config, args.overrides,
+                              args.experiment, args.runs_dir)
+    except HiqarlError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     if trainer.finished:

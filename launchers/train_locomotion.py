@@ -14,11 +14,10 @@ import shutil
 import sys
 from pathlib import Path
 
-from hiqarl.checkpoint import CheckpointError
-from hiqarl.config import ConfigError, override, parse_overrides
+from foundation.checkpoint import CheckpointError
+from foundation.config import ConfigError, override, parse_overrides
+from foundation.paths import REPO_ROOT
 from hiqarl.locomotion_training import PRESETS, LocomotionTrainConfig, LocomotionTrainer, preset
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         cfg = resolve_config(args)
-        run_dir = args.run_dir or ROOT / "results" / "runs" / "locomotion" / "ppo" / f"seed-{args.seed}"
+        run_dir = args.run_dir or REPO_ROOT / "results" / "runs" / "locomotion" / "ppo" / f"seed-{args.seed}"
         trainer = LocomotionTrainer(cfg, run_dir, extend=args.extend)
     except (ConfigError, CheckpointError) as err:
         print(f"error: {err}", file=sys.stderr)

@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hiqarl.run_folder import atomic_write
-from hiqarl.stored_runs import experiment_arguments, LABELS, StoredRunsError, read_log, run_folders
+from foundation.atomic_io import atomic_write
+from foundation.errors import StoredRunsError
+from hiqarl.stored_runs import LABELS, experiment_arguments, read_log, run_folders
 
 FIGURES = {
     "success_rate": ("online_success_rate", "online success rate", ("rarl", "hiqarl"), False),

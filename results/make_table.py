@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hiqarl.run_folder import atomic_write_json, atomic_write_text
-from hiqarl.stored_runs import experiment_arguments, LABELS, METHOD_ORDER, StoredRunsError, read_benchmark, run_folders
+from foundation.atomic_io import atomic_write_json, atomic_write_text
+from foundation.errors import StoredRunsError
+from hiqarl.stored_runs import LABELS, METHOD_ORDER, experiment_arguments, read_benchmark, run_folders
 
 PAPER = {"static": (0.0, 0.0), "random": (0.0, 0.0), "rarl": (0.13, 0.01), "hiqarl": (0.39, 0.09)}
 """The paper's robustness over 10 seeds, mean and +- (printed with a '%' sign; read as fractions)."""

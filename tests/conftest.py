@@ -5,8 +5,9 @@ from pathlib import Path
 import pytest
 import torch
 
-ROOT = Path(__file__).resolve().parent.parent
-_local = ROOT.parent / "shared" / "menagerie"
+from foundation.paths import REPO_ROOT
+
+_local = REPO_ROOT.parent / "shared" / "menagerie"
 if "MENAGERIE_ROOT" not in os.environ and _local.is_dir():
     os.environ["MENAGERIE_ROOT"] = str(_local)
 

@@ -7,9 +7,9 @@ import pytest
 from agents.locomotion_policy import export_policy
 from agents.ppo import PPOConfig, build_ppo_agent
 from environments.locomotion import Go1Locomotion
+from foundation.checkpoint import load_checkpoint
+from foundation.config import ConfigError, override
 from hiqarl.adversarial_training import METHODS, AdversarialTrainConfig, AdversarialTrainer
-from hiqarl.checkpoint import load_checkpoint
-from hiqarl.config import ConfigError, override
 from hiqarl.two_agent_core import TwoAgentCore
 
 

@@ -9,7 +9,7 @@ from mushroom_rl.utils.spaces import Box
 from agents.fast_sac import BatchedMLP, FastSAC
 from agents.networks import MLP
 from agents.sac import SACConfig
-from hiqarl.checkpoint import agent_from_bytes, agent_to_bytes
+from foundation.checkpoint import agent_from_bytes, agent_to_bytes
 
 
 def test_batched_critic_equals_two_separate_networks_and_their_gradients():

@@ -17,7 +17,7 @@ from environments.locomotion import Go1Locomotion, obs_slice
 from environments.locomotion_config import CommandRange
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
-from hiqarl.config import ConfigError, override
+from foundation.config import ConfigError, override
 from hiqarl.two_agent_core import TwoAgentCore
 
 
@@ -129,7 +129,7 @@ def test_both_sacs_learn_a_few_hundred_steps(locomotion):
 
 
 def test_hierarchical_and_adversary_agents_save_and_load(locomotion, tmp_path):
-    from hiqarl.checkpoint import agent_from_bytes, agent_to_bytes
+    from foundation.checkpoint import agent_from_bytes, agent_to_bytes
     env = Go1Navigation(NavigationEnvConfig(), n_envs=1, seed=0)
     small = SACConfig(hidden=(16,))
     for agent in (build_protagonist(env, locomotion, "sac", small), build_adversary(env, "sac", small)):

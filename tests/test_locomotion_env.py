@@ -6,7 +6,7 @@ import pytest
 from environments.go1_model import FEET, Go1ModelNotFound, Go1SimConfig, build_go1_model, go1_spec
 from environments.locomotion import OBS_DIM, Go1Locomotion, obs_slice, projected_gravity
 from environments.locomotion_config import LocomotionEnvConfig
-from hiqarl.config import ConfigError, override
+from foundation.config import ConfigError, override
 
 
 def test_go1_loads_with_sim_options_and_sensors():

@@ -8,7 +8,7 @@ from agents.locomotion_policy import export_policy
 from agents.ppo import PPOConfig, build_ppo_agent
 from environments.locomotion import Go1Locomotion
 from environments.locomotion_config import LocomotionEnvConfig
-from hiqarl.config import override
+from foundation.config import override
 from hiqarl.locomotion_evaluation import tracking_metrics
 from launchers import evaluate_locomotion
 

@@ -8,7 +8,7 @@ from environments.navigation import FRAME_DIM, Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from environments.navigation_layouts import LAYOUTS, get_layout
 from environments.navigation_rewards import NavState, adversary_reward, navigation_terms
-from hiqarl.config import ConfigError, override
+from foundation.config import ConfigError, override
 
 
 def test_layouts_build_and_differ():
@@ -81,14 +81,14 @@ def test_obstacle_pushed_into_robot_is_a_contact_collision():
     place_robot(env, 0.0, 0.0)  # in the obstacle's lane, 1 m away
     hits = []
     for _ in range(60):  # the obstacle slides towards +y at 1 m/s
-        _, _, absorbing, info = env.step(np.concatenate([np.zeros(12), [1.0]]))
-        hits.append(info["hit_obstacle"])
+        _, _, absorbing, step = env.step(np.concatenate([np.zeros(12), [1.0]]))
+        hits.append(step.hit_obstacle)
         if absorbing:
             break
-    assert any(hits) and absorbing and not info["hit_wall"] and info["hit_moving_obstacle"]
+    assert any(hits) and absorbing and not step.hit_wall and step.hit_moving_obstacle
     # the boxes' edges met between ~0.45 s and ~0.7 s: geometry, not a distance threshold
     assert 20 <= len(hits) <= 40
-    assert not info["success"]
+    assert not step.success
 
 
 def test_walking_into_a_wall_and_reaching_the_target():
@@ -97,16 +97,16 @@ def test_walking_into_a_wall_and_reaching_the_target():
     place_robot(env, 3.85, 0.0)  # trunk front 0.1 m from the right wall's inner face (x = 4)
     hit_wall = False
     for _ in range(30):
-        _, _, _, info = env.step(np.concatenate([np.zeros(12), [0.0]]))
+        _, _, _, step = env.step(np.concatenate([np.zeros(12), [0.0]]))
         place_robot(env, env._qpos[0, 0] + 0.01, 0.0)  # scripted push towards the wall
-        hit_wall |= bool(info["hit_wall"])
-        assert not info["hit_moving_obstacle"]
+        hit_wall |= bool(step.hit_wall)
+        assert not step.hit_moving_obstacle
     assert hit_wall
     env.reset()
     place_robot(env, *env.target[0])
-    _, reward, absorbing, info = env.step(np.concatenate([np.zeros(12), [0.0]]))
-    assert info["reached"] and info["success"] and not absorbing  # training: reaching goes on
-    assert info["nav_reach_target"] == pytest.approx(10.0 / env.k)
+    _, reward, absorbing, step = env.step(np.concatenate([np.zeros(12), [0.0]]))
+    assert step.reached and step.success and not absorbing  # training: reaching goes on
+    assert step.reward_terms[step.TERM_NAMES.index("reach_target")] == pytest.approx(10.0 / env.k)
 
 
 def test_fall_ends_the_episode():
@@ -114,8 +114,8 @@ def test_fall_ends_the_episode():
     env.reset()
     env._qpos[0, 3:7] = (0.0, 1.0, 0.0, 0.0)
     env.batch.forward()
-    _, _, absorbing, info = env.step(np.zeros(13))
-    assert absorbing and info["fell"] and not info["success"]
+    _, _, absorbing, step = env.step(np.zeros(13))
+    assert absorbing and step.fell and not step.success
 
 
 def test_observation_history_shape_and_order():

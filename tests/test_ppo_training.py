@@ -13,12 +13,12 @@ from agents.ppo import PPOConfig, build_ppo_agent
 from environments.go1_model import Go1SimConfig
 from environments.locomotion import Go1Locomotion
 from environments.locomotion_config import CommandRange
-from hiqarl.checkpoint import CheckpointError, load_checkpoint
-from hiqarl.config import ConfigError, override, to_dict
+from foundation.checkpoint import CheckpointError, load_checkpoint
+from foundation.config import ConfigError, override, to_dict
+from foundation.paths import REPO_ROOT
 from hiqarl.locomotion_training import LocomotionTrainer, preset
 from launchers import train_locomotion
 
-ROOT = Path(__file__).resolve().parent.parent
 TINY = override(preset("quick"), {"n_envs": 32, "steps_per_env": 32, "total_env_steps": 32 * 32 * 16})
 
 
@@ -137,7 +137,7 @@ def test_launcher_refuses_bad_input_before_writing(tmp_path, capsys):
 def test_shipped_policy_command_resolves_to_its_training_config(folder):
     """A shipped policy's COMMAND, run with today's presets, asks for the config it was trained
     with (presets may change; the command names what differs)."""
-    directory = ROOT / "results" / "pretrained" / folder
+    directory = REPO_ROOT / "results" / "pretrained" / folder
     argv = shlex.split((directory / "COMMAND").read_text())
     assert argv[:2] == ["python", "launchers/train_locomotion.py"]
     cfg = train_locomotion.resolve_config(train_locomotion.build_parser().parse_args(argv[2:]))

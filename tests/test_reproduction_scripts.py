@@ -7,13 +7,12 @@ from pathlib import Path
 import pytest
 
 from hiqarl.benchmark import success_rate
+from foundation.paths import REPO_ROOT
 from launchers import sweep, train
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def script(name):
-    return runpy.run_path(str(ROOT / "results" / name), run_name="as_module")
+    return runpy.run_path(str(REPO_ROOT / "results" / name), run_name="as_module")
 
 
 def test_train_refuses_unknown_method_key_and_seed(tmp_path, capsys):
@@ -146,7 +145,8 @@ def test_table_refuses_runs_of_different_configs(tmp_path, capsys):
 
 
 def test_config_sections_a_method_never_reads_may_differ(tmp_path):
-    from hiqarl.stored_runs import StoredRunsError, check_one_config
+    from foundation.errors import StoredRunsError
+    from hiqarl.stored_runs import check_one_config
     group = tmp_path / "exp"
     runs = {}
     for method, seed, spdl in [("hiqarl", 0, 50), ("hiqarl", 1, 50), ("rarl", 0, 1000),
@@ -218,7 +218,7 @@ def test_parallel_evaluation_equals_serial_and_a_new_adversary_re_evaluates(tmp_
     # another benchmark adversary is not "already evaluated" (settings hold its path and sha256)
     other = tmp_path / "adv"
     other.mkdir()
-    blob = (ROOT / "results" / "pretrained" / "benchmark_adversary" / "agent.msh").read_bytes()
+    blob = (REPO_ROOT / "results" / "pretrained" / "benchmark_adversary" / "agent.msh").read_bytes()
     (other / "agent.msh").write_bytes(blob)
     capsys.readouterr()
     assert evaluate.main(base + ["--adversary", str(other), "--methods", "static"]) == 0

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy import integrate, stats
 
-from hiqarl.config import ConfigError
+from foundation.config import ConfigError
 from hiqarl.spdl import GammaCurriculum, SPDLConfig, gamma_kl, gamma_kl_grad, gamma_logpdf
 
 
@@ -19,7 +19,7 @@ def test_gamma_kl_matches_numerical_integration(p, q):
 
 
 def test_reference_sizing_and_logpdf():
-    assert gamma_kl(50, 1000, 1, 1000) == pytest.approx(46.6, abs=0.05)  # reference.md s.3
+    assert gamma_kl(50, 1000, 1, 1000) == pytest.approx(46.6, abs=0.05)  # ~100 updates of eps 0.5
     assert gamma_logpdf(0.3, 2.0, 3.0) == pytest.approx(stats.gamma(2.0, scale=1 / 3).logpdf(0.3))
 
 

@@ -142,6 +142,7 @@ def test_rewards_computed_after_the_collection_equal_the_per_step_ones():
     dataset, info, episode statistics and normaliser equal, bit for bit, those of the same
     collection through step_all, over falls and resets (a fresh agent falls often)."""
     import torch
+
     from agents.ppo import PPOConfig, build_ppo_agent
     from environments.locomotion import Go1Locomotion
 

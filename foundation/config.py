@@ -11,11 +11,9 @@ import json
 import typing
 from typing import Any, Mapping, TypeVar
 
+from foundation.errors import ConfigError
+
 T = TypeVar("T")
-
-
-class ConfigError(ValueError):
-    """A configuration key or value that is not allowed."""
 
 
 def _field_types(cls: type) -> dict[str, Any]:
@@ -159,3 +157,14 @@ def require(condition: bool, message: str) -> None:
     """Raise :class:`ConfigError` with ``message`` unless ``condition`` holds."""
     if not condition:
         raise ConfigError(message)
+
+
+def parse_seed(text: str) -> int:
+    """A seed given on the command line: a non-negative integer written as one."""
+    try:
+        seed = int(text)
+    except ValueError:
+        raise ConfigError(f"seed {text!r} is not a non-negative integer") from None
+    if seed < 0 or str(seed) != text.strip():
+        raise ConfigError(f"seed {text!r} is not a non-negative integer")
+    return seed

@@ -1,4 +1,4 @@
-"""Run folders: atomic writes, the saved resolved config, git commit and package versions."""
+"""Run folders: the saved resolved config, git commit and package versions, log and ``done.json``."""
 from __future__ import annotations
 
 import csv
@@ -7,45 +7,22 @@ import os
 import platform
 import subprocess
 import sys
-import tempfile
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+
+from foundation.atomic_io import atomic_write, atomic_write_json
+from foundation.config import from_dict, to_dict
+from foundation.errors import CheckpointError, ConfigError
+from foundation.paths import REPO_ROOT
 
 PACKAGES = ("hiqarl", "mushroom-rl", "mujoco", "mujoco-menagerie", "torch", "numpy", "scipy",
             "gymnasium", "matplotlib")
 
 
-def atomic_write(path: str | os.PathLike, writer: Callable[[str], None]) -> None:
-    """Call ``writer(tmp_path)`` then rename onto ``path``: readers never see a partial file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        writer(tmp)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    def write(tmp: str) -> None:
-        with open(tmp, "w") as fh:
-            fh.write(text)
-    atomic_write(path, write)
-
-
-def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
-    atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
-
-
 def git_commit(repo: str | os.PathLike | None = None) -> str:
     """The checked-out commit (with ``-dirty`` when the tree has changes), or ``unknown``."""
-    repo = Path(repo) if repo else Path(__file__).resolve().parent.parent
+    repo = Path(repo) if repo else REPO_ROOT
     try:
         sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=repo, capture_output=True,
                              text=True, check=True).stdout.strip()
@@ -101,7 +78,6 @@ class RunFolder:
         """Continue this run to a longer budget: only the ``extendable`` keys may differ from
         the stored config, and only upwards; the stored config is replaced and the run is no
         longer finished (it resumes from its last checkpoint)."""
-        from hiqarl.config import ConfigError, from_dict, to_dict
         saved = self.path / "config.json"
         old = to_dict(from_dict(type(self.config), json.loads(saved.read_text())))
         new = to_dict(self.config)
@@ -120,8 +96,6 @@ class RunFolder:
             self.done.unlink()
 
     def _refuse_other_config(self) -> None:
-        from hiqarl.checkpoint import CheckpointError
-        from hiqarl.config import ConfigError, from_dict, to_dict
         saved = self.path / "config.json"
         if not saved.exists():
             return

@@ -1,10 +1,10 @@
 """Render a recorded navigation episode with MuJoCo's offscreen renderer into an animated GIF.
 
-    MUJOCO_GL=egl python launchers/render_navigation_video.py EPISODE.json OUT.gif
+    MUJOCO_GL=egl python -m hiqarl.navigation_video EPISODE.json OUT.gif
 
-Called by ``play_navigation.py --video`` in a process of its own, because MUJOCO_GL must be set
-before MuJoCo is imported. EPISODE.json holds the navigation config, the seed and the per-step
-qpos, obstacle positions and target written by the play launcher.
+Run by :func:`hiqarl.episode_playback.film_episode` in a process of its own, because MUJOCO_GL
+must be set before MuJoCo is imported. EPISODE.json holds the navigation config, the seed and the
+per-step qpos, obstacle positions and target of a played episode.
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from PIL import Image
 
 from environments.navigation import PARKED_Z, Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
-from hiqarl.config import from_dict
+from foundation.config import from_dict
 
 
 def main(episode_path: str, out_path: str, every: int = 5, size=(400, 260)) -> None:

@@ -16,11 +16,8 @@ import numpy as np
 import torch
 from mushroom_rl.core import Agent
 
-from hiqarl.run_folder import atomic_write
-
-
-class CheckpointError(RuntimeError):
-    """A checkpoint that is missing, corrupt or belongs to another run."""
+from foundation.atomic_io import atomic_write
+from foundation.errors import CheckpointError
 
 
 def agent_to_bytes(agent: Agent, full_save: bool = True) -> bytes:

@@ -1,0 +1,66 @@
+"""What one control step of the navigation task tells the core: a typed record, not ``info`` keys.
+
+:meth:`environments.navigation.Go1Navigation.step_all` returns one :class:`NavigationStep` whose
+fields hold every environment's values (first axis: environment); the single-environment
+``step`` returns :meth:`NavigationStep.row` of it.
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import ClassVar
+
+import numpy as np
+
+from environments.navigation_rewards import NAV_TERMS
+
+
+@dataclasses.dataclass(frozen=True)
+class NavigationStep:
+    """Outcome flags, rewards and poses of one control step (batched, or one row)."""
+
+    TERM_NAMES: ClassVar[tuple[str, ...]] = tuple(NAV_TERMS)
+    """Column order of :attr:`reward_terms`: the weighted terms of Table 4."""
+
+    reached: np.ndarray
+    """The trunk is within the reach radius of the target."""
+    hit_obstacle: np.ndarray
+    """The robot touches an obstacle (moving or static)."""
+    hit_moving_obstacle: np.ndarray
+    """The robot touches the moving (adversary's) obstacle."""
+    hit_wall: np.ndarray
+    """The robot touches a wall."""
+    fell: np.ndarray
+    """The robot fell (height or tilt): the episode ends."""
+    timeout: np.ndarray
+    """The horizon is reached without an absorbing state."""
+    success: np.ndarray
+    """Reached the target at some step of the episode, with no collision and no fall so far."""
+    distance: np.ndarray
+    """Distance from the trunk to the target (m)."""
+    adversary_reward: np.ndarray
+    """The adversary's reward (Table 5), scaled as the protagonist's (1/k per control step)."""
+    reward_terms: np.ndarray
+    """The protagonist's weighted Table 4 terms, :attr:`TERM_NAMES` order (last axis)."""
+    position: np.ndarray
+    """Trunk x, y in the world frame."""
+    obstacle_y: np.ndarray
+    """The moving obstacle's centre y."""
+    qpos: np.ndarray
+    """The robot's generalised positions (for replay and video)."""
+
+    @property
+    def collided(self) -> np.ndarray:
+        """Any collision: an obstacle or a wall."""
+        return self.hit_obstacle | self.hit_wall
+
+    @property
+    def collision_kind(self) -> str:
+        """Of one row: ``moving_obstacle``, ``static_obstacle`` or ``wall`` (several at once: the
+        first of these), empty without a collision."""
+        return ("moving_obstacle" if self.hit_moving_obstacle else
+                "static_obstacle" if self.hit_obstacle else "wall" if self.hit_wall else "")
+
+    def row(self, i: int) -> NavigationStep:
+        """The record of environment ``i`` alone."""
+        return NavigationStep(**{f.name: getattr(self, f.name)[i]
+                                 for f in dataclasses.fields(self)})

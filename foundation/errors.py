@@ -1,0 +1,21 @@
+"""The package's own errors: each names the file or value at fault and what is allowed.
+
+Launchers catch :class:`HiqarlError` and print its message as one line.
+"""
+from __future__ import annotations
+
+
+class HiqarlError(Exception):
+    """Base of every error hiqarl raises on bad input or damaged files."""
+
+
+class ConfigError(HiqarlError, ValueError):
+    """A configuration key or value that is not allowed."""
+
+
+class CheckpointError(HiqarlError, RuntimeError):
+    """A checkpoint or saved agent that is missing, corrupt or belongs to another run."""
+
+
+class StoredRunsError(HiqarlError, ValueError):
+    """A results folder that cannot be read as one experiment."""

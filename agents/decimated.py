@@ -98,9 +98,12 @@ class DecimatedAgent(Agent):
         if transitions:
             self.inner.fit(transitions)
 
-    def drop_partial_block(self) -> None:
-        """Forget an unfinished block (its samples will not be passed to fit)."""
-        self._block = None
+    def store(self, dataset) -> None:
+        """Add the decision-level transitions of ``dataset`` to the inner agent's replay memory
+        without a gradient step (an episode's tail); agents without a memory keep nothing."""
+        transitions = self.aggregate(dataset)
+        if transitions and hasattr(self.inner, "store"):
+            self.inner.store(transitions)
 
 
 def mean_action(agent: Agent, state: np.ndarray) -> np.ndarray:

@@ -433,6 +433,10 @@ class FastSAC(Agent):
         losses["critic_loss"] = float(critic_loss) / 2
         self.last_losses = losses
 
+    def store(self, dataset) -> None:
+        """Add transitions to the replay memory without a gradient step."""
+        self._store(dataset)
+
     def _store(self, dataset) -> None:
         n = self.cfg.max_replay_size
         for s, a, r, ss, ab, _ in dataset:

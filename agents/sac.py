@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import torch
 import torch.nn.functional as F
-from mushroom_rl.algorithms.actor_critic import SAC
+from mushroom_rl.algorithms.actor_critic import SAC as MushroomSAC
 
 from agents.networks import MLP
 from agents.temperature_slot import temperature_of
@@ -46,6 +46,14 @@ class SACConfig:
                 "initial_replay_size must be in [1, max_replay_size]")
         require(0 < self.tau <= 1, f"tau={self.tau} must be in (0, 1]")
         require(self.log_std_min < self.log_std_max, "log_std_min must be < log_std_max")
+
+
+class SAC(MushroomSAC):
+    """MushroomRL's SAC, and :meth:`store` for transitions that take no gradient step."""
+
+    def store(self, dataset) -> None:
+        """Add transitions to the replay memory without a gradient step (an episode's tail)."""
+        self._replay_memory.add(dataset)
 
 
 class TemperatureSAC(SAC):

@@ -5,9 +5,15 @@ agent reads its own block of it), sends the part of each action that each agent 
 (``env_action_slot``: the protagonist's joint targets, then the adversary's obstacle velocity)
 to the environment, and books one sample per agent: the protagonist gets the environment's
 reward, the adversary the step record's ``adversary_reward``
-(:class:`environments.navigation_step.NavigationStep`). Agents named in ``learners`` are
-fitted every ``n_steps_per_fit`` control steps with the samples gathered since their last fit; the
-others' samples are dropped. Every finished episode's outcome and returns are recorded.
+(:class:`environments.navigation_step.NavigationStep`). Every finished episode's outcome and
+returns are recorded.
+
+Learning: agents named in ``learners`` are fitted (one gradient step) every ``n_steps_per_fit``
+control steps of an episode with the samples gathered since their last fit. The tail, the
+samples gathered since the last fit when an episode ends (or a call returns mid-episode), goes to
+the learner's replay memory without a gradient step (``agent.store``): every transition reaches
+the memory with its absorbing and last flags, and the gradient steps stay one per
+``n_steps_per_fit`` control steps of each episode. The idle agent's samples are dropped.
 """
 from __future__ import annotations
 
@@ -103,9 +109,19 @@ class TwoAgentCore(Core):
                     datasets[name] = []
                 since_fit = 0
             if self._last:
+                self._store_tails(datasets)
+                since_fit = 0
                 finished.append(self._close_episode(step))
+        self._store_tails(datasets)
         self.episodes.extend(finished)
         return finished
+
+    def _store_tails(self, datasets: dict[str, list]) -> None:
+        """The samples gathered since the last fit go to their learner's memory, unfitted."""
+        for name, dataset in datasets.items():
+            if dataset:
+                self.agents[name].store(dataset)
+                datasets[name] = []
 
     def _two_agent_step(self) -> tuple[dict[str, tuple], NavigationStep]:
         state = self._state

@@ -49,12 +49,13 @@ class _Fixed(Policy):
 
 class RecordingAgent(Agent):
     """Returns ``action`` (the environment receives ``action[env_action_slot]``); records the
-    states it saw, its episode starts and every dataset it is fitted with."""
+    states it saw, its episode starts, every dataset it is fitted with and every one it is given
+    to store without a fit."""
 
     def __init__(self, action, env_action_slot):
         super().__init__(MDPInfo(Box(-np.inf, np.inf, (3,)), Box(-1, 1, (2,)), 0.9, 10), _Fixed())
         self.action, self.env_action_slot = np.asarray(action, dtype=float), env_action_slot
-        self.seen, self.fits, self.starts = [], [], 0
+        self.seen, self.fits, self.stores, self.starts = [], [], [], 0
 
     def draw_action(self, state):
         self.seen.append(np.asarray(state).copy())
@@ -65,6 +66,9 @@ class RecordingAgent(Agent):
 
     def fit(self, dataset, **info):
         self.fits.append(list(dataset))
+
+    def store(self, dataset):
+        self.stores.append(list(dataset))
 
 
 def make(**env_kw):
@@ -78,8 +82,11 @@ def test_the_environment_gets_each_agents_env_slot_and_the_learner_its_samples_p
     env, protagonist, adversary, core = make(horizon=7)
     [record] = core.run(n_episodes=1, learners=("protagonist",), n_steps_per_fit=3)
     assert len(env.actions) == 7 and np.array_equal(env.actions[0], [9.0, 8.0, 7.0, 0.25])
-    # fits after control steps 3 and 6, each with the samples since the previous fit
+    # fits after control steps 3 and 6, each with the samples since the previous fit; the tail
+    # (step 7, the episode's last) is stored unfitted; the idle adversary gets nothing
     assert [len(f) for f in protagonist.fits] == [3, 3] and adversary.fits == []
+    assert [len(d) for d in protagonist.stores] == [1] and adversary.stores == []
+    assert protagonist.stores[0][0][0][0] == 6.0 and protagonist.stores[0][0][5]  # last
     state, action, reward, next_state, absorbing, last = protagonist.fits[1][0]
     assert state[0] == 3.0 and next_state[0] == 4.0 and reward == 1.0 and not absorbing
     assert np.array_equal(action, [9.0, 8.0, 7.0, 0.3])  # the whole action, for learning
@@ -96,6 +103,8 @@ def test_the_adversary_learns_with_its_own_reward_and_a_fall_ends_the_episode():
     [record] = core.run(n_episodes=1, learners=("adversary",), n_steps_per_fit=2)
     assert record.fell and not record.timeout and record.length == 5
     assert [len(f) for f in adversary.fits] == [2, 2] and protagonist.fits == []
+    [tail] = adversary.stores
+    assert len(tail) == 1 and tail[0][4] and tail[0][5]  # the fall: absorbing and last
     assert all(sample[2] == 0.5 for fit in adversary.fits for sample in fit)
     assert np.array_equal(adversary.fits[0][0][1], [0.25])
 
@@ -112,10 +121,38 @@ def test_the_temperature_is_appended_to_both_agents_states_and_recorded():
 
 def test_n_steps_runs_across_episodes_and_resets_between_them():
     env, protagonist, adversary, core = make(horizon=4)
-    finished = core.run(n_steps=10, learners=("protagonist",), n_steps_per_fit=5)
+    finished = core.run(n_steps=10, learners=("protagonist",), n_steps_per_fit=3)
     assert [r.length for r in finished] == [4, 4] and protagonist.starts == 3
-    assert [len(f) for f in protagonist.fits] == [5, 5]
+    # the count restarts with each episode: a fit after its 3rd step, its 4th stored; the third
+    # episode's two steps are stored when the call returns
+    assert [len(f) for f in protagonist.fits] == [3, 3]
+    assert [len(d) for d in protagonist.stores] == [1, 1, 2]
     with pytest.raises(ValueError, match="unknown learner"):
         core.run(n_steps=1, learners=("obstacle",))
     with pytest.raises(ValueError, match="exactly one"):
         core.run(n_steps=1, n_episodes=1)
+
+
+@pytest.mark.parametrize("fall_at", [1, 6, 11])
+def test_an_episode_ending_in_a_fall_leaves_all_its_transitions_in_the_replay_memory(fall_at):
+    """A SAC adversary deciding every k = 2 control steps and fitted every 3 of its decisions:
+    the memory holds exactly the episode's ceil(fall_at / 2) decisions, the last one absorbing."""
+    from agents.decimated import DecimatedAgent
+    from agents.sac import SACConfig, build_sac
+    env = CountingEnv(horizon=50, fall_at=fall_at, k=2)
+    info = MDPInfo(Box(-np.inf, np.inf, (2,)), Box(-1, 1, (1,)), 0.9, 25, 0.04)
+    sac = build_sac(info, SACConfig(hidden=(8,), batch_size=2, initial_replay_size=2,
+                                    warmup_transitions=2))
+    adversary = DecimatedAgent(env.info, sac, k=2, obs_slice=slice(0, 2))
+    protagonist = RecordingAgent([0.0, 0.0, 0.0], slice(0, 3))
+    core = TwoAgentCore(protagonist, adversary, env)
+    [record] = core.run(n_episodes=1, learners=("adversary",), n_steps_per_fit=3 * 2)
+    assert record.fell and record.length == fall_at
+    memory = sac._replay_memory  # in insertion order
+    n = -(-fall_at // 2)
+    assert memory.size == n
+    assert [float(x[0]) for x in memory._states[:n]] == [2.0 * j for j in range(n)]
+    assert [bool(x) for x in memory._absorbing[:n]] == [False] * (n - 1) + [True]
+    assert [bool(x) for x in memory._last[:n]] == [False] * (n - 1) + [True]
+    # block rewards: 0.5 per control step, the last block cut short by the fall
+    assert list(memory._rewards[:n]) == [1.0] * (n - 1) + [0.5 * (fall_at - 2 * (n - 1))]

@@ -10,11 +10,12 @@ from mushroom_rl.utils.spaces import Box
 from agents.decimated import DecimatedAgent
 from agents.hierarchical import HierarchicalNavigationAgent
 from agents.locomotion_policy import LocomotionPolicy
+from agents.random_obstacle import RandomObstacleAgent
 from agents.sac import SACConfig, build_sac
 from agents.scripted_navigator import ScriptedNavigator
 from agents.temperature_slot import observation_index
 from agents.uniform_random import StillAgent, UniformRandomAgent
-from environments.navigation import Go1Navigation
+from environments.navigation import ADV_OBSTACLE_Y, Go1Navigation
 
 
 def decision_info(env: Go1Navigation, obs: np.ndarray, action_dim: int) -> MDPInfo:
@@ -46,14 +47,17 @@ def build_adversary(env: Go1Navigation,
                     sac: SACConfig = SACConfig(), seed: int = 0) -> DecimatedAgent:
     """The obstacle's agent, lateral velocity in [-1, 1] at the navigation rate: ``sac``
     (learned temperature, RARL), ``temperature_sac`` (alpha read from its observation, which
-    then ends with it: Hi-QARL), ``random`` (uniform velocities) or ``still`` (never moves)."""
+    then ends with it: Hi-QARL), ``random`` (full-speed moves to random lane positions: the
+    Random baseline, :mod:`agents.random_obstacle`) or ``still`` (never moves)."""
     index = observation_index(env.adv_slice, env.info.observation_space.shape[0],
                               policy == "temperature_sac")
     info = decision_info(env, index, 1)
     if policy in ("sac", "temperature_sac"):
         inner = build_sac(info, sac, per_sample_temperature=policy == "temperature_sac")
     elif policy == "random":
-        inner = UniformRandomAgent(info, seed)
+        inner = RandomObstacleAgent(info, env.layout.moving_obstacle_y,
+                                    env.nav_cfg.obstacle_speed / env.nav_cfg.nav_hz,
+                                    ADV_OBSTACLE_Y, seed)
     elif policy == "still":
         inner = StillAgent(info)
     else:

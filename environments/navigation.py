@@ -17,8 +17,8 @@ Observation, three blocks (slices :attr:`loco_slice`, :attr:`nav_slice`, :attr:`
     position relative to the obstacle (2).
 
 Reward: the navigation reward of Table 4 (the protagonist's); the adversary's (Table 5) is in the
-step's record (:class:`environments.navigation_step.NavigationStep`). Both are paid per control step scaled by 1/k (k control steps per
-navigation step). Collisions come from MuJoCo contact sensors between the robot's subtree and the
+step's record (:class:`environments.navigation_step.NavigationStep`). Both are paid per control
+step scaled by 1/k (k control steps per navigation step). Collisions come from MuJoCo contact sensors between the robot's subtree and the
 obstacle or wall bodies.
 """
 from __future__ import annotations
@@ -40,6 +40,8 @@ from environments.navigation_step import NavigationStep
 
 FRAME_DIM = 11
 ADV_OBS_DIM = 6
+ADV_OBSTACLE_Y = 2
+"""Where the obstacle's y lies in the adversary's block of the observation."""
 ROBOT_BIT = 4
 """Contact bit shared by the robot's collision geoms and the walls/obstacles' affinity."""
 PARKED_Z = -10.0

@@ -254,8 +254,6 @@ class AdversarialTrainer:
                         "spdl_mean": curriculum.mean, "spdl_kl_to_target": curriculum.kl_to_target()})
         for name, agent in core.agents.items():
             row.update({f"{name}_{k}": v for k, v in sac_diagnostics(agent.inner).items()})
-        if self.cfg.method == "random":
-            row["adversary_entropy"] = math.log(2.0)  # uniform on [-1, 1]
         for term in NavigationStep.TERM_NAMES:  # per-episode sums of each Table 4 term, averaged
             row["reward_" + term] = mean([r.reward_terms.get(term) for r in records])
         return row

@@ -32,6 +32,10 @@ class _HeldActionPolicy(Policy):
 class DecimatedAgent(Agent):
     """Acts with ``inner`` on ``state[obs_slice]`` every ``k`` steps; learns at that rate."""
 
+    observation_log: list | None = None
+    """When a list, each decision's observation is appended to it (diagnostics of the current
+    policy on the states it meets); not saved."""
+
     def __init__(self, mdp_info, inner: Agent, k: int, obs_slice: slice | np.ndarray):
         if k < 1:
             raise ValueError(f"decimation k={k} must be >= 1")
@@ -62,6 +66,8 @@ class DecimatedAgent(Agent):
         """The held decision for this step, asking the inner agent on block starts."""
         if self._t % self.k == 0 or self._held is None:
             obs = state[self.obs_slice]
+            if self.observation_log is not None:
+                self.observation_log.append(obs)
             action = (mean_action(self.inner, obs) if self.deterministic
                       else self.inner.draw_action(obs))
             self._held = np.asarray(action, dtype=np.float64)

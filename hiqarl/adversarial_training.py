@@ -23,12 +23,13 @@ from tqdm import tqdm
 
 from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_adversary, build_protagonist
-from agents.sac import SACConfig
+from agents.sac import SACConfig, TemperatureSAC
 from agents.temperature_slot import temperature_of
 from environments.navigation import Go1Navigation
 from environments.navigation_step import NavigationStep
 from environments.navigation_config import NavigationEnvConfig
-from foundation.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from foundation.checkpoint import (CheckpointError, load_checkpoint, rng_state, save_checkpoint,
+                                   set_rng_state)
 from foundation.config import ConfigError, override, parse_overrides, require, to_dict
 from foundation.paths import repo_path, run_dir
 from foundation.run_folder import RunFolder, write_run_metadata
@@ -124,7 +125,7 @@ LOG_FIELDS = ["iteration", "episodes", "env_steps", "wall_s", "success_rate",
               "success_rate_protagonist_phase", "collision_rate", "fall_rate", "reach_rate",
               "protagonist_return", "protagonist_discounted_return", "adversary_return",
               "episode_length", "temperature_mean", "spdl_shape", "spdl_rate", "spdl_mean",
-              "spdl_kl_to_target", "spdl_status", "adversary_entropy", "protagonist_alpha",
+              "spdl_kl_to_target", "spdl_status", "adversary_entropy", "protagonist_beta",
               "adversary_alpha", "protagonist_critic_loss", "protagonist_actor_loss",
               "adversary_critic_loss", "adversary_actor_loss"] + [
     "reward_" + term for term in NavigationStep.TERM_NAMES]
@@ -213,6 +214,8 @@ class AdversarialTrainer:
         n = cfg.schedule.temperatures_per_iteration
         temperatures = curriculum.sample(n) if spec.curriculum else [None] * n
         fit_steps = cfg.schedule.fit_every * core.mdp.k
+        for agent in core.agents.values():
+            agent.observation_log = []  # this iteration's decisions, for the diagnostics
         records: list[EpisodeRecord] = []
         phases = (["adversary"] if spec.adversary_learns else []) + ["protagonist"]
         for learner in phases:
@@ -253,28 +256,40 @@ class AdversarialTrainer:
             row.update({"spdl_shape": curriculum.shape, "spdl_rate": curriculum.rate,
                         "spdl_mean": curriculum.mean, "spdl_kl_to_target": curriculum.kl_to_target()})
         for name, agent in core.agents.items():
-            row.update({f"{name}_{k}": v for k, v in sac_diagnostics(agent.inner).items()})
+            states = np.asarray(agent.observation_log or [])
+            diagnostics = sac_diagnostics(agent.inner, states)
+            if name == "protagonist" and "alpha" in diagnostics:  # eq. 1 names it beta
+                diagnostics["beta"] = diagnostics.pop("alpha")
+            row.update({f"{name}_{k}": v for k, v in diagnostics.items()})
         for term in NavigationStep.TERM_NAMES:  # per-episode sums of each Table 4 term, averaged
             row["reward_" + term] = mean([r.reward_terms.get(term) for r in records])
         return row
 
 
-def sac_diagnostics(sac, batch: int = 256) -> dict[str, float]:
-    """Losses on a replay batch, the temperature, and the policy entropy estimated from the
-    log-probabilities of actions sampled on replay states; empty for agents that do not learn."""
+def sac_diagnostics(sac, states: np.ndarray, batch: int = 256) -> dict[str, float]:
+    """Of the current policy: its entropy, estimated as -E[log pi(a|s)] over actions sampled at
+    ``states`` (the decisions of the current iteration, with their temperatures), and its
+    temperature (the learned one; for the per-sample-temperature SAC the mean temperature of
+    ``states``); the critic's and actor's losses on a replay batch. Empty for agents that do not
+    learn. The random streams of training are left as they were."""
     memory = getattr(sac, "_replay_memory", None)
-    if memory is None or memory.size < 2:
+    if memory is None or memory.size < 2 or len(states) == 0:
         return {}
-    with torch.no_grad():
-        s, a, r, ss, ab, _ = memory.get(min(batch, memory.size))
-        target = r + sac.mdp_info.gamma * sac._next_q(ss, ab)
-        q = np.stack([sac._critic_approximator.predict(s, a, idx=i) for i in range(2)])
-        action, log_prob = sac.policy.compute_action_and_log_prob_t(s)
-        actor = float(sac._loss(s, action, log_prob))
-    temperature = (float(np.mean(temperature_of(np.asarray(s)))) if type(sac).__name__ == "TemperatureSAC"
+    saved = rng_state()
+    try:
+        with torch.no_grad():
+            s, a, r, ss, ab, _ = memory.get(min(batch, memory.size))
+            target = r + sac.mdp_info.gamma * sac._next_q(ss, ab)
+            q = np.stack([sac._critic_approximator.predict(s, a, idx=i) for i in range(2)])
+            action, log_prob = sac.policy.compute_action_and_log_prob_t(s)
+            actor = float(sac._loss(s, action, log_prob))
+            _, log_prob_now = sac.policy.compute_action_and_log_prob_t(states)
+    finally:
+        set_rng_state(saved)
+    temperature = (float(np.mean(temperature_of(states))) if isinstance(sac, TemperatureSAC)
                    else float(sac._log_alpha.detach().exp()))
     return {"critic_loss": float(np.mean((q - target[None]) ** 2)), "actor_loss": actor,
-            "entropy": float(-log_prob.mean()), "alpha": temperature}
+            "entropy": float(-log_prob_now.mean()), "alpha": temperature}
 
 
 def check_method(method: str) -> str:

@@ -91,13 +91,27 @@ def load_checkpoint(path: str | os.PathLike, restore_rng: bool = True
     return agents, state
 
 
+def save_agent(path: str | os.PathLike, agent: Agent) -> None:
+    """An agent's policy and networks with their preprocessors, without its replay memory or
+    other state only training needs (a MushroomRL save without ``full_save``), atomically."""
+    blob = agent_to_bytes(agent, full_save=False)
+    atomic_write(path, lambda tmp: Path(tmp).write_bytes(blob))
+
+
 def load_saved_agent(folder: str | os.PathLike, role: str) -> Agent:
     """The agent saved in ``folder``: its ``agent.msh`` (an exported agent, e.g. the benchmark
-    adversary), or the ``role`` ('protagonist' or 'adversary') of the training run whose
-    ``checkpoint.pkl`` it holds."""
+    adversary); or, of a training run, its ``<role>.msh`` (``role``: 'protagonist' or
+    'adversary', saved when the run finished), else its ``checkpoint.pkl``'s ``role``."""
     path = Path(folder)
-    if (path / "agent.msh").is_file():
-        return agent_from_bytes((path / "agent.msh").read_bytes())
+    for name in ("agent.msh", f"{role}.msh"):
+        if (path / name).is_file():
+            try:
+                return agent_from_bytes((path / name).read_bytes())
+            except (pickle.UnpicklingError, EOFError, KeyError, zipfile.BadZipFile, ValueError,
+                    AttributeError, TypeError) as err:
+                raise CheckpointError(f"{path / name} is corrupt or not a saved agent: "
+                                      f"{type(err).__name__}: {err}") from err
     if (path / "checkpoint.pkl").is_file():
         return load_checkpoint(path / "checkpoint.pkl", restore_rng=False)[0][role]
-    raise CheckpointError(f"{folder} holds neither agent.msh nor a run's checkpoint.pkl")
+    raise CheckpointError(f"{folder} holds neither agent.msh, {role}.msh nor a run's "
+                          "checkpoint.pkl")

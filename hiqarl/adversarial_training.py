@@ -28,8 +28,8 @@ from agents.temperature_slot import temperature_of
 from environments.navigation import Go1Navigation
 from environments.navigation_step import NavigationStep
 from environments.navigation_config import NavigationEnvConfig
-from foundation.checkpoint import (CheckpointError, load_checkpoint, rng_state, save_checkpoint,
-                                   set_rng_state)
+from foundation.checkpoint import (CheckpointError, load_checkpoint, rng_state, save_agent,
+                                   save_checkpoint, set_rng_state)
 from foundation.config import ConfigError, override, parse_overrides, require, to_dict
 from foundation.paths import repo_path, run_dir
 from foundation.run_folder import RunFolder, write_run_metadata
@@ -205,6 +205,9 @@ class AdversarialTrainer:
         bar.close()
         summary = {"iterations": iteration, "env_steps": env_steps, "train_wall_s": wall}
         if iteration >= cfg.iterations:
+            # the trained agents, small and kept with the run (evaluations need no checkpoint)
+            for role, agent in core.agents.items():
+                save_agent(self.run.path / f"{role}.msh", agent)
             self.run.mark_done(summary)
         return summary
 

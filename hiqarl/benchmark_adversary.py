@@ -24,7 +24,7 @@ from agents.navigation_agents import build_adversary, build_protagonist
 from agents.sac import SACConfig
 from environments.navigation import Go1Navigation
 from foundation.atomic_io import atomic_write, atomic_write_json
-from foundation.checkpoint import agent_to_bytes
+from foundation.checkpoint import save_agent
 from foundation.config import require, to_dict
 from hiqarl.benchmark import BENCHMARK_ENV, BenchmarkConfig
 from hiqarl.two_agent_core import TwoAgentCore
@@ -72,8 +72,7 @@ def train_benchmark_adversary(cfg: BenchmarkAdversaryConfig, locomotion: Locomot
         rows.append({"episode": episode + 1, "adversary_return": round(r.adversary_return, 4),
                      "collided": int(r.collided), "reached": int(r.reached),
                      "protagonist_success": int(r.success)})
-    blob = agent_to_bytes(adversary, full_save=False)
-    atomic_write(output / "agent.msh", lambda tmp: Path(tmp).write_bytes(blob))
+    save_agent(output / "agent.msh", adversary)
     atomic_write_json(output / "config.json", {"env": to_dict(env_cfg), "sac": to_dict(sac),
                                                "temperature": core.temperature,
                                                "episodes": cfg.episodes, "seed": cfg.seed,

@@ -52,9 +52,21 @@ def run_local(tasks: list[dict], jobs: int, log_dir: Path) -> int:
     return max(codes, default=0)
 
 
+SLURM_NAME_OF = {"name": "job_name", "timeout_min": "time", "mem_gb": "mem",
+                 "tasks_per_node": "ntasks_per_node", "num_gpus": "gpus_per_node"}
+"""submitit's cluster-independent (and legacy) names, which its SLURM executor refuses or renames:
+the SLURM name to give instead."""
+SCRIPT_OPTIONS = ("array_parallelism", "setup")
+"""submitit SLURM parameters that are no sbatch option and that the array script implements: the
+array's ``%P`` and shell lines run before the task (one line, or a list)."""
+RUNNER_OPTIONS = ("additional_parameters", "signal_delay_s", "srun_args", "stderr_to_stdout",
+                  "teardown", "use_srun")
+"""submitit parameters of its own job runner: refused, the array script has no equivalent."""
+
+
 def slurm_parameters(args: argparse.Namespace) -> dict:
-    """The submitit SLURM parameters; names submitit does not know are refused."""
-    from submitit.slurm.slurm import SlurmExecutor
+    """The sweep's SLURM parameters, by submitit's names, checked by
+    :func:`check_slurm_parameters`."""
     params = {"time": args.time, "cpus_per_task": args.cpus, "mem": args.mem,
               "job_name": "hiqarl-sweep", "array_parallelism": args.array_parallelism}
     if args.partition:
@@ -62,11 +74,32 @@ def slurm_parameters(args: argparse.Namespace) -> dict:
     if args.gpus:
         params["gpus_per_node"] = args.gpus
     params.update(parse_overrides(args.slurm))
-    unknown = sorted(set(params) - SlurmExecutor._valid_parameters())
-    if unknown:
-        raise ConfigError(f"SLURM option(s) {unknown} are not submitit SLURM parameters; "
-                          f"allowed: {sorted(SlurmExecutor._valid_parameters())}")
+    if isinstance(params.get("setup"), str):
+        params["setup"] = [params["setup"]]
+    check_slurm_parameters(params)
     return params
+
+
+def check_slurm_parameters(params: dict) -> None:
+    """Refuse, with one line naming it, an option submitit's SLURM executor does not take or the
+    array script cannot express. Needs no cluster: submitit's ``AutoExecutor`` checks
+    ``slurm_<name>`` against the SLURM executor's parameters on any machine (``SlurmExecutor``
+    itself can only be built where ``srun`` exists; it checks again at submission)."""
+    import submitit
+    for key in params:
+        if key in SLURM_NAME_OF:
+            raise ConfigError(f"SLURM option {key!r}: give it by its SLURM name "
+                              f"{SLURM_NAME_OF[key]!r}")
+        if key in RUNNER_OPTIONS:
+            raise ConfigError(f"SLURM option {key!r} belongs to submitit's job runner; the "
+                              f"sweep's array script has no equivalent")
+    executor = submitit.AutoExecutor(folder="unused", cluster="debug")  # writes nothing
+    for key, value in params.items():
+        try:
+            executor.update_parameters(**{f"slurm_{key}": value})
+        except NameError:
+            raise ConfigError(f"SLURM option {key!r} is not a submitit SLURM parameter "
+                              f"(submitit.SlurmExecutor.update_parameters)") from None
 
 
 def run_command(command: list[str]) -> str:
@@ -75,20 +108,51 @@ def run_command(command: list[str]) -> str:
     return submitit.helpers.CommandFunction(command, cwd=str(REPO_ROOT))()
 
 
-def sbatch_script(folder: Path, params: dict, n_tasks: int) -> str:
-    """The array script submitit submits for ``n_tasks`` tasks (built without a cluster)."""
-    from submitit.slurm import slurm
-    command = " ".join([shlex.quote(sys.executable), "-u -m submitit.core._submit",
-                        shlex.quote(str(folder))])
-    return slurm._make_sbatch_string(command=command, folder=folder, map_count=n_tasks, **params)
+def _sbatch_line(key: str, value) -> str | None:
+    if value is None or value is False:
+        return None
+    flag = f"#SBATCH --{key.replace('_', '-')}"
+    return flag if value is True else f"{flag}={shlex.quote(str(value))}"
+
+
+def sbatch_script(folder: Path, params: dict, tasks: list[dict]) -> str:
+    """A plain sbatch script running ``tasks`` as one job array (``sbatch`` it directly): an
+    ``#SBATCH`` line per SLURM option of ``params``, ``--array=0-(N-1)%P`` with P the
+    array_parallelism, logs ``<folder>/<job>_<index>.out|.err``, and a ``case`` on
+    ``$SLURM_ARRAY_TASK_ID`` that runs task i's command from the repository root (after the
+    ``setup`` lines)."""
+    n = len(tasks)
+    if n < 1:
+        raise ConfigError("a SLURM array needs at least one task")
+    parallel = min(n, int(params.get("array_parallelism", n)))
+    folder = Path(folder).absolute()
+    sbatch = {k: v for k, v in params.items() if k not in SCRIPT_OPTIONS}
+    sbatch.update({"array": f"0-{n - 1}%{parallel}", "output": str(folder / "%A_%a.out"),
+                   "error": str(folder / "%A_%a.err"), "open_mode": "append"})
+    lines = ["#!/bin/bash",
+             f"# {n} training runs of a sweep as one SLURM job array (submit: sbatch <this file>);",
+             "# array index i runs task i of the sweep's tasks.json."]
+    lines += [line for key in sorted(sbatch) if (line := _sbatch_line(key, sbatch[key]))]
+    lines += ["", "set -e", f"cd {shlex.quote(str(REPO_ROOT))}"]
+    lines += list(params.get("setup") or [])
+    lines += ["", 'case "$SLURM_ARRAY_TASK_ID" in']
+    for i, task in enumerate(tasks):
+        lines += [f"  {i})  # {task['method']} seed {task['seed']}",
+                  f"    exec {' '.join(shlex.quote(str(c)) for c in task['command'])} ;;"]
+    lines += ['  *) echo "no task for array index $SLURM_ARRAY_TASK_ID" >&2; exit 1 ;;', "esac", ""]
+    return "\n".join(lines)
 
 
 def submit(folder: Path, params: dict, commands: list[list[str]]) -> str:
+    """Submit ``commands`` as one job array through submitit (``map_array``); needs a cluster."""
     import submitit
     executor = submitit.SlurmExecutor(folder=str(folder))
-    try:
-        executor.update_parameters(**params)
-    except (ValueError, TypeError) as err:
-        raise ConfigError(f"SLURM option refused by submitit: {err}") from None
+    for key, value in params.items():
+        try:
+            executor.update_parameters(**{key: value})
+        except (ValueError, TypeError) as err:
+            reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+            raise ConfigError(f"SLURM option {key}={value!r} refused by submitit: "
+                              f"{reason}") from None
     jobs = executor.map_array(run_command, commands)
     return f"submitted array job {jobs[0].job_id.split('_')[0]} with {len(jobs)} tasks"

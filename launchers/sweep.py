@@ -8,8 +8,10 @@
 Each task is ``python launchers/train.py --method M --seed S --config C [overrides]`` in its run
 folder results/runs/<experiment>/<method>/seed-<n>/. Tasks whose run is finished are skipped, so
 resubmitting a sweep reruns only the failed or missing ones (an interrupted run resumes from its
-checkpoint). ``--dry-run`` writes and prints the sbatch array script (and the per-task commands,
-one per array index) without submitting anything.
+checkpoint). The SLURM backend writes <runs>/<experiment>/slurm/sweep.sbatch, a plain sbatch
+array script (one ``case`` branch per task; it can be submitted with ``sbatch`` as it is), and
+tasks.json, then submits the same tasks and options through submitit; ``--dry-run`` writes and
+prints the script and submits nothing (no cluster needed).
 """
 from __future__ import annotations
 
@@ -44,7 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--gpus", type=int, default=0)
     parser.add_argument("--mem", default="8G")
     parser.add_argument("--array-parallelism", type=int, default=64)
-    parser.add_argument("--slurm", nargs="*", default=[], help="extra submitit SLURM key=value")
+    parser.add_argument("--slurm", nargs="*", default=[],
+                        help="more submitit SLURM parameters key=value (setup=LINE: a shell line "
+                             "run before each task)")
     parser.add_argument("--dry-run", action="store_true")
     parser.add_argument("overrides", nargs="*", help="config overrides key=value")
     args = parser.parse_args(argv)
@@ -67,14 +71,12 @@ def main(argv: list[str] | None = None) -> int:
                 print(" ".join(shlex.quote(c) for c in t["command"]))
             return 0
         return run_local(todo, args.jobs, group / "sweep-logs")
-    script = sbatch_script(group / "slurm", params, len(todo))
+    script = sbatch_script(group / "slurm", params, todo)
     atomic_write_text(group / "slurm" / "sweep.sbatch", script)
     atomic_write_json(group / "slurm" / "tasks.json",
                       [{"array_index": i, **t} for i, t in enumerate(todo)])
     if args.dry_run:
         print(script)
-        for i, t in enumerate(todo):
-            print(f"# array index {i}: " + " ".join(shlex.quote(c) for c in t["command"]))
         print(f"(dry run: wrote {group / 'slurm' / 'sweep.sbatch'}, submitted nothing)")
         return 0
     try:

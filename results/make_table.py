@@ -4,8 +4,10 @@
 
 Reads each run's ``benchmark.json`` (written by launchers/evaluate.py) and writes
 ``table.md``, ``table.tex`` and ``table.json`` (default: results/<experiment>/): the success rate
-per method as mean +- std over seeds (sample std) with a 95 % bootstrap confidence interval of the
-mean (10,000 resamples of the seeds), the paper's numbers beside ours. Reads stored results only.
+per method as mean +- std over seeds (sample std) with a 95 % percentile bootstrap confidence
+interval of the mean (``scipy.stats.bootstrap``, 10,000 resamples of the seeds; percentile rather
+than BCa, whose jackknife acceleration is unreliable with a handful of seeds; no interval for a
+single seed), the paper's numbers beside ours. Reads stored results only.
 """
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 from foundation.atomic_io import atomic_write_json, atomic_write_text
 from foundation.errors import StoredRunsError
@@ -28,11 +31,28 @@ COLLISIONS = ("moving_obstacle", "static_obstacle", "wall")
 """What the first collision hit (a third table, for episodes evaluated with that record)."""
 
 
-def bootstrap_ci(values: np.ndarray, n: int = 10_000, seed: int = 0) -> tuple[float, float]:
-    """95 % percentile bootstrap interval of the mean over seeds."""
-    rng = np.random.default_rng(seed)
-    means = rng.choice(values, size=(n, len(values)), replace=True).mean(axis=1)
-    return float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+CI_LEVEL = 0.95
+CI_METHOD = "percentile"
+CI_RESAMPLES = 10_000
+CI_NAME = f"{CI_LEVEL * 100:.0f} % CI ({CI_METHOD} bootstrap)"
+"""The interval of the table: its level, scipy's method and resamples, and its column header."""
+
+
+def bootstrap_ci(values: np.ndarray, seed: int = 0) -> list[float] | None:
+    """The table's bootstrap interval (CI_NAME) of the mean over seeds; None for fewer than two
+    seeds (no spread to resample)."""
+    values = np.asarray(values, dtype=float)
+    if len(values) < 2:
+        return None
+    result = stats.bootstrap((values,), np.mean, n_resamples=CI_RESAMPLES,
+                             confidence_level=CI_LEVEL, method=CI_METHOD,
+                             rng=np.random.default_rng(seed))
+    return [float(result.confidence_interval.low), float(result.confidence_interval.high)]
+
+
+def ci_text(ci: list[float] | None, fmt: str = "[{:.2f}, {:.2f}]") -> str:
+    """An interval as the tables print it; "-" where there is none."""
+    return "-" if ci is None else fmt.format(*ci)
 
 
 def summarise(group: Path) -> dict[str, dict]:
@@ -44,10 +64,10 @@ def summarise(group: Path) -> dict[str, dict]:
             continue
         episodes = [e for b in results for e in b["episodes"]]
         values = np.array(rates, dtype=float)
-        lo, hi = bootstrap_ci(values)
         rows[method] = {"seeds": len(values), "per_seed": rates, "mean": float(values.mean()),
                         "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0,
-                        "ci95": [lo, hi], "paper": PAPER[method],
+                        "ci95": bootstrap_ci(values), "ci_method": CI_NAME,
+                        "paper": PAPER[method],
                         "outcomes": {k: float(np.mean([bool(e[k]) for e in episodes]))
                                      for k in OUTCOMES},
                         "collided_with": ({k: float(np.mean([e["collided_with"] == k
@@ -61,13 +81,13 @@ def summarise(group: Path) -> dict[str, dict]:
 
 def markdown(rows: dict[str, dict], experiment: str) -> str:
     lines = [f"Robustness on the benchmark maze (success rate), experiment `{experiment}`",
-             "", "| Algorithm | seeds | ours: mean +- std | ours: 95 % CI | paper (10 seeds) |",
+             "", f"| Algorithm | seeds | ours: mean +- std | ours: {CI_NAME} | paper (10 seeds) |",
              "|---|---|---|---|---|"]
     for m in METHOD_ORDER:
         if m in rows:
             r = rows[m]
             lines.append(f"| {LABELS[m]} | {r['seeds']} | {r['mean']:.2f} +- {r['std']:.2f} | "
-                         f"[{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] | "
+                         f"{ci_text(r['ci95'])} | "
                          f"{r['paper'][0]:.2f} +- {r['paper'][1]:.2f} |")
     lines += ["", "Benchmark episode outcomes, pooled over seeds (fraction of episodes)", "",
               "| Algorithm | " + " | ".join(OUTCOMES) + " |", "|---" * (1 + len(OUTCOMES)) + "|"]
@@ -87,13 +107,14 @@ def markdown(rows: dict[str, dict], experiment: str) -> str:
 
 def latex(rows: dict[str, dict]) -> str:
     lines = [r"\begin{tabular}{l|c|cc|c}", r"\hline",
-             r"Algorithm & seeds & ours & 95\% CI & paper \\", r"\hline"]
+             "Algorithm & seeds & ours & " + CI_NAME.replace(" %", r"\%") + r" & paper \\",
+             r"\hline"]
     for m in METHOD_ORDER:
         if m in rows:
             r = rows[m]
             name = r"\textbf{Hi-QARL (ours)}" if m == "hiqarl" else LABELS[m]
             lines.append(f"{name} & {r['seeds']} & ${r['mean']:.2f}\\pm{r['std']:.2f}$ & "
-                         f"$[{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}]$ & "
+                         f"{ci_text(r['ci95'], '$[{:.2f}, {:.2f}]$')} & "
                          f"${r['paper'][0]:.2f}\\pm{r['paper'][1]:.2f}$ \\\\")
     lines += [r"\hline", r"\end{tabular}"]
     return "\n".join(lines) + "\n"

@@ -1,13 +1,15 @@
 """The reproduction scripts: train.py and sweep.py bad input and dry run, the benchmark's
 success computation, and the table and plot scripts on a small results folder built here."""
 import json
+import os
 import runpy
+import subprocess
 from pathlib import Path
 
 import pytest
 
-from hiqarl.benchmark import success_rate
 from foundation.paths import REPO_ROOT
+from hiqarl.benchmark import success_rate
 from launchers import sweep, train
 
 
@@ -26,22 +28,45 @@ def test_train_refuses_unknown_method_key_and_seed(tmp_path, capsys):
     assert not any(tmp_path.iterdir())  # nothing written
 
 
+def run_array_task(script_text: str, index: int) -> subprocess.CompletedProcess:
+    """Array task ``index`` of a sweep script, run by bash with each task's command echoed
+    instead of executed."""
+    echoed = script_text.replace("    exec ", "    exec echo ")
+    return subprocess.run(["bash", "-c", echoed], capture_output=True, text=True,
+                          env={**os.environ, "SLURM_ARRAY_TASK_ID": str(index)})
+
+
 def test_sweep_dry_run_writes_a_valid_sbatch_array(tmp_path, capsys):
     code = sweep.main(["--backend", "slurm", "--dry-run", "--methods", "hiqarl", "rarl", "static",
                        "--seeds", "0", "1", "--runs-dir", str(tmp_path), "--partition", "cpu",
-                       "--time", "90", "--cpus", "2", "--mem", "6G"])
+                       "--time", "90", "--cpus", "2", "--mem", "6G", "--slurm", "account=proj7",
+                       "setup=export HIQARL_SETUP=ran"])
     assert code == 0
     folder = tmp_path / "quick" / "slurm"
     text = (folder / "sweep.sbatch").read_text()
-    assert text.startswith("#!/bin/bash")
-    for line in ("#SBATCH --array=0-5%6", "#SBATCH --partition=cpu", "#SBATCH --time=90",
-                 "#SBATCH --cpus-per-task=2", "#SBATCH --mem=6G"):
-        assert line in text
-    assert "submitit.core._submit" in text
+    assert text.startswith("#!/bin/bash\n")
+    lines = text.splitlines()
+    # sbatch reads #SBATCH lines only before the first command: every option sits above it
+    first_command = next(i for i, line in enumerate(lines) if line and not line.startswith("#"))
+    options = {line for line in lines[:first_command] if line.startswith("#SBATCH")}
+    assert options == {"#SBATCH --array=0-5%6", "#SBATCH --partition=cpu", "#SBATCH --time=90",
+                       "#SBATCH --cpus-per-task=2", "#SBATCH --mem=6G", "#SBATCH --account=proj7",
+                       "#SBATCH --job-name=hiqarl-sweep", "#SBATCH --open-mode=append",
+                       f"#SBATCH --output={folder}/%A_%a.out",
+                       f"#SBATCH --error={folder}/%A_%a.err"}
+    assert not any(line.startswith("#SBATCH") for line in lines[first_command:])
+    assert subprocess.run(["bash", "-n", str(folder / "sweep.sbatch")]).returncode == 0
     tasks = json.loads((folder / "tasks.json").read_text())
     assert [t["array_index"] for t in tasks] == list(range(6))
     assert tasks[3]["command"][1:7] == ["launchers/train.py", "--method", "rarl", "--seed", "1",
                                         "--config"]
+    for index in (0, 3, 5):  # each index runs its own task's command, from the repository root
+        ran = run_array_task(text, index)
+        assert ran.returncode == 0, ran.stderr
+        assert ran.stdout.split() == tasks[index]["command"]
+    assert f"cd {REPO_ROOT}\nexport HIQARL_SETUP=ran\n" in text  # setup before the task
+    ran = run_array_task(text, 6)
+    assert ran.returncode == 1 and "no task for array index 6" in ran.stderr
     assert "submitted nothing" in capsys.readouterr().out
 
 
@@ -49,13 +74,35 @@ def test_sweep_skips_finished_runs_and_refuses_bad_slurm_options(tmp_path, capsy
     done = tmp_path / "quick" / "rarl" / "seed-0"
     done.mkdir(parents=True)
     (done / "done.json").write_text("{}")
-    assert sweep.main(["--backend", "slurm", "--dry-run", "--methods", "rarl", "--seeds", "0", "1",
-                       "--runs-dir", str(tmp_path)]) == 0
+    base = ["--backend", "slurm", "--dry-run", "--methods", "rarl", "--seeds", "0", "1",
+            "--runs-dir", str(tmp_path)]
+    assert sweep.main(base) == 0
     out = capsys.readouterr().out
     assert "2 tasks, 1 finished, 1 to run" in out and "#SBATCH --array=0-0%1" in out
-    assert sweep.main(["--backend", "slurm", "--dry-run", "--runs-dir", str(tmp_path),
-                       "--slurm", "gpus_per_nod=1"]) == 2
-    assert "gpus_per_nod" in capsys.readouterr().err
+    assert "  0)  # rarl seed 1\n" in out and "  1)" not in out
+    (tmp_path / "quick" / "slurm" / "sweep.sbatch").unlink()
+    for option, message in [("gpus_per_nod=1", "'gpus_per_nod' is not a submitit SLURM parameter"),
+                            ("timeout_min=5", "'timeout_min': give it by its SLURM name 'time'"),
+                            ("use_srun=0", "'use_srun' belongs to submitit's job runner")]:
+        assert sweep.main(base + ["--slurm", option]) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1, err  # one line
+    assert not (tmp_path / "quick" / "slurm" / "sweep.sbatch").exists()  # refused before writing
+
+
+def test_slurm_submission_names_an_option_submitit_refuses(tmp_path, monkeypatch):
+    """At submission the options go through submitit.SlurmExecutor.update_parameters; an option it
+    refuses is a one-line ConfigError naming it (srun faked: SlurmExecutor wants a cluster)."""
+    import submitit
+
+    from foundation.config import ConfigError
+    from hiqarl.sweep import submit
+    monkeypatch.setattr(submitit.SlurmExecutor, "affinity", classmethod(lambda cls: 2))
+    monkeypatch.setattr(submitit.SlurmExecutor, "map_array",
+                        lambda *a, **k: pytest.fail("a refused option reached submission"))
+    with pytest.raises(ConfigError, match=r"^SLURM option bogus=1 refused by submitit: "
+                                          r"Unavailable parameter\(s\): \['bogus'\]$"):
+        submit(tmp_path, {"time": 5, "bogus": 1}, [["true"]])
 
 
 def test_success_needs_reach_without_collision_or_fall():
@@ -96,19 +143,32 @@ def make_results(root: Path, rates: dict[str, list[float]], iterations: int = 4)
 
 
 def test_table_numbers_by_hand(tmp_path):
-    make_results(tmp_path, {"hiqarl": [0.2, 0.4, 0.6], "rarl": [0.1, 0.1, 0.1], "static": [0.0]})
+    make_results(tmp_path, {"hiqarl": [0.2, 0.4, 0.6], "rarl": [0.1, 0.1, 0.1], "static": [0.0],
+                            "random": [0.0, 0.0, 0.0, 1.0]})
     main = script("make_table.py")["main"]
     assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
                  "--output-dir", str(tmp_path / "out")]) == 0
     table = json.loads((tmp_path / "out" / "table.json").read_text())
     assert table["hiqarl"]["mean"] == pytest.approx(0.4)
     assert table["hiqarl"]["std"] == pytest.approx(0.2)  # sample std of 0.2, 0.4, 0.6
-    lo, hi = table["hiqarl"]["ci95"]
-    assert 0.2 <= lo < 0.4 < hi <= 0.6
+    # percentile bootstrap of the mean, its exact resampling distribution: 3 seeds resampled
+    # give the mean 0.2 (all three draws the 0.2 seed) with probability 1/27 = 3.7 % > 2.5 %, and
+    # 0.6 likewise, so the 2.5 and 97.5 % quantiles are 0.2 and 0.6 (10,000 resamples hold
+    # ~370 +- 19 of each, far from the 250 at which a quantile would move)
+    assert table["hiqarl"]["ci95"] == pytest.approx([0.2, 0.6])
+    # seeds 0, 0, 0, 1: the resampled mean is k/4 with k ~ Binomial(4, 1/4); P(k = 0) = 0.32,
+    # P(k <= 2) = 0.949 < 0.975 <= P(k <= 3) = 0.996: the interval is [0, 0.75] (a basic
+    # bootstrap interval would be [2 * 0.25 - 0.75, 2 * 0.25 - 0] = [-0.25, 0.5])
+    assert table["random"]["ci95"] == pytest.approx([0.0, 0.75], abs=1e-12)
     assert table["rarl"]["ci95"] == pytest.approx([0.1, 0.1])
-    assert table["static"]["seeds"] == 1 and table["hiqarl"]["paper"] == [0.39, 0.09]
+    assert table["static"]["seeds"] == 1 and table["static"]["ci95"] is None  # nothing to resample
+    assert table["hiqarl"]["paper"] == [0.39, 0.09]
+    assert table["hiqarl"]["ci_method"] == "95 % CI (percentile bootstrap)"
     md = (tmp_path / "out" / "table.md").read_text()
-    assert "| Hi-QARL (ours) | 3 | 0.40 +- 0.20 |" in md
+    assert "| ours: 95 % CI (percentile bootstrap) |" in md
+    assert "| Hi-QARL (ours) | 3 | 0.40 +- 0.20 | [0.20, 0.60] |" in md
+    assert "| Random | 4 | 0.25 +- 0.50 | [0.00, 0.75] |" in md
+    assert "| Static | 1 | 0.00 +- 0.00 | - |" in md
     # outcomes pooled over 30 episodes: 12 reached; failures 8, 6, 4 split evenly -> 9 and 9
     assert table["hiqarl"]["outcomes"] == pytest.approx(
         {"reached": 0.4, "collided": 0.3, "fell": 0.0, "timeout": 0.3})
@@ -118,7 +178,8 @@ def test_table_numbers_by_hand(tmp_path):
     assert table["hiqarl"]["collided_with"] == pytest.approx(
         {"moving_obstacle": 4 / 30, "static_obstacle": 0.0, "wall": 5 / 30})
     assert "| Hi-QARL (ours) | 0.13 | 0.00 | 0.17 |" in md
-    assert r"$0.40\pm0.20$" in (tmp_path / "out" / "table.tex").read_text()
+    tex = (tmp_path / "out" / "table.tex").read_text()
+    assert r"$0.40\pm0.20$ & $[0.20, 0.60]$" in tex and "percentile bootstrap" in tex
 
 
 def test_unfinished_runs_are_left_out_of_table_and_figures(tmp_path, capsys):

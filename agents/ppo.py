@@ -96,7 +96,10 @@ class DiagonalGaussianTorchPolicy(GaussianTorchPolicy):
 
 
 class KLAdaptivePPO(PPO):
-    """MushroomRL PPO whose actor step size follows the target KL (Table 1)."""
+    """MushroomRL PPO whose actor step size follows the target KL (Table 1). The minibatch KL of
+    the two diagonal Gaussians is written out: ``torch.distributions.kl_divergence`` agrees with it
+    only to float32 rounding (relative differences ~1e-6, which change the logged KL and can move
+    the step-size schedule) and takes longer."""
 
     def __init__(self, mdp_info, policy, actor_optimizer, critic_params, n_epochs_policy,
                  batch_size, eps_ppo, lam, ent_coeff=0.0, critic_fit_params=None,

@@ -17,7 +17,7 @@ import dataclasses
 from typing import Any, Literal
 
 import numpy as np
-from scipy import optimize, special
+from scipy import optimize, special, stats
 
 from foundation.config import require
 
@@ -61,6 +61,10 @@ class SPDLConfig:
 
 # ---------------------------------------------------------------------- Gamma algebra
 def gamma_logpdf(alpha: np.ndarray, shape: float, rate: float) -> np.ndarray:
+    """log Gamma(alpha; shape, rate), written out in the shape/rate form whose derivatives the
+    importance-sampled gradient of ``update`` uses. It equals ``scipy.stats.gamma.logpdf(alpha,
+    shape, scale=1 / rate)`` to ~1e-13 but not bit for bit (scipy evaluates it at alpha * rate):
+    scipy's would move the curriculum's updates by 1e-14 to 1e-9 (relative) and so change a run."""
     alpha = np.asarray(alpha, dtype=np.float64)
     return shape * np.log(rate) - special.gammaln(shape) + (shape - 1) * np.log(alpha) - rate * alpha
 
@@ -96,8 +100,10 @@ class GammaCurriculum:
         return self.shape / self.rate
 
     def sample(self, n: int = 1) -> np.ndarray:
-        """Temperatures alpha ~ Gamma(shape, rate) (always > 0)."""
-        return np.maximum(self.rng.gamma(self.shape, 1.0 / self.rate, size=n), 1e-12)
+        """Temperatures alpha ~ Gamma(shape, rate) (always > 0), drawn from the curriculum's
+        generator: the same numbers as ``rng.gamma(shape, 1 / rate, n)``."""
+        draws = stats.gamma.rvs(self.shape, scale=1.0 / self.rate, size=n, random_state=self.rng)
+        return np.maximum(draws, 1e-12)
 
     def add(self, alpha: float, J: float) -> None:
         if not (np.isfinite(alpha) and alpha > 0):

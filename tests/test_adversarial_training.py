@@ -1,5 +1,6 @@
 """The adversarial training loop: every method on a tiny run, alternation, resume equivalence."""
 import csv
+import dataclasses
 
 import numpy as np
 import pytest
@@ -7,6 +8,7 @@ import pytest
 from agents.locomotion_policy import export_policy
 from agents.ppo import PPOConfig, build_ppo_agent
 from environments.locomotion import Go1Locomotion
+from environments.navigation import Go1Navigation
 from foundation.checkpoint import load_checkpoint
 from foundation.config import ConfigError, override
 from hiqarl.adversarial_training import METHODS, AdversarialTrainConfig, AdversarialTrainer
@@ -39,14 +41,27 @@ def read_log(path):
 
 
 @pytest.mark.parametrize("method", sorted(METHODS))
-def test_each_method_runs_a_tiny_iteration(method, locomotion_dir, tmp_path):
+def test_each_method_runs_a_tiny_iteration(method, locomotion_dir, tmp_path, monkeypatch):
+    phases = 2 if METHODS[method].adversary_learns else 1
+    episodes = 2 * phases  # 2 temperatures per phase; the protagonist's phase comes last
+    # the environment's success flag, set on every step of the last episode only: the log's
+    # success rates are then 1 / episodes over all episodes and 1 / 2 over the protagonist's
+    started = []
+    reset, step = Go1Navigation.reset, Go1Navigation.step
+    monkeypatch.setattr(Go1Navigation, "reset",
+                        lambda self, *a, **k: (started.append(1), reset(self, *a, **k))[1])
+
+    def step_succeeding_in_the_last_episode(self, action):
+        obs, reward, absorbing, record = step(self, action)
+        return obs, reward, absorbing, dataclasses.replace(record, success=len(started) == episodes)
+    monkeypatch.setattr(Go1Navigation, "step", step_succeeding_in_the_last_episode)
     cfg = tiny(method, locomotion_dir, iterations=1)
     summary = AdversarialTrainer(cfg, tmp_path).train(quiet=True)
     rows = read_log(tmp_path / "log.csv")
     assert summary["iterations"] == 1 and len(rows) == 1
-    phases = 2 if METHODS[method].adversary_learns else 1
-    assert int(rows[0]["episodes"]) == 2 * phases
-    assert 0.0 <= float(rows[0]["success_rate"]) <= 1.0
+    assert int(rows[0]["episodes"]) == episodes == len(started)
+    assert float(rows[0]["success_rate"]) == pytest.approx(1 / episodes)
+    assert float(rows[0]["success_rate_protagonist_phase"]) == pytest.approx(0.5)
     terms = [float(rows[0]["reward_" + t]) for t in ("moving_to_target", "heading", "reach_target",
                                                        "collision", "stall")]
     assert sum(terms) == pytest.approx(float(rows[0]["protagonist_return"]), rel=1e-4, abs=1e-6)

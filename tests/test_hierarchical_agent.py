@@ -1,5 +1,5 @@
 """Decimated agents: k-step aggregation against a hand-worked example; the hierarchical agent's
-commands; SAC learning for a few hundred steps in the two-agent core."""
+commands; SAC learning in the two-agent core, each update checked against the SAC equations."""
 import numpy as np
 import pytest
 import torch
@@ -113,18 +113,75 @@ def test_locomotion_policy_of_other_options_is_refused(locomotion):
         build_protagonist(Go1Navigation(wide, n_envs=1), locomotion)
 
 
+def sac_update_by_hand(sac, batch, seed: int) -> None:
+    """One SAC update of ``sac`` on ``batch``, from the SAC equations (Haarnoja et al. 2018),
+    with the agent's networks and optimisers and torch seeded with ``seed``: the actor steps on
+    E[alpha log pi(a~|s) - min_i Q_i(s, a~)] (a~ reparametrised), the temperature on
+    E[-alpha (log pi(a~|s) + target entropy)] (by log alpha), each critic on the squared error
+    to y = r + gamma (1 - absorbing) (min_i Q'_i(s', a') - alpha log pi(a'|s')), a' drawn from the
+    stepped actor, then the target critics move by tau towards the critics."""
+    import torch.nn.functional as F
+    state, action, reward, next_state, absorbing, _ = batch
+    critic, target = sac._critic_approximator, sac._target_critic_approximator
+    torch.manual_seed(seed)
+    a_new, log_p = sac.policy.compute_action_and_log_prob_t(state)
+    q_new = torch.min(critic(state, a_new, output_tensor=True, idx=0),
+                      critic(state, a_new, output_tensor=True, idx=1))
+    sac._optimizer.zero_grad()
+    (sac._log_alpha.exp().detach() * log_p - q_new).mean().backward()
+    sac._optimizer.step()
+    sac._alpha_optim.zero_grad()
+    (-(sac._log_alpha.exp() * (log_p.detach() + sac._target_entropy)).mean()).backward()
+    sac._alpha_optim.step()
+    a_next, log_p_next = sac.policy.compute_action_and_log_prob(next_state)
+    q_next = np.minimum(target.predict(next_state, a_next, idx=0),
+                        target.predict(next_state, a_next, idx=1))
+    alpha = sac._log_alpha.exp().item()
+    y = torch.as_tensor(reward + sac.mdp_info.gamma * (1 - absorbing) * (q_next - alpha * log_p_next),
+                        dtype=torch.float32)
+    for i, model in enumerate(critic.model):
+        model._optimizer.zero_grad()
+        F.mse_loss(critic(state, action, output_tensor=True, idx=i), y).backward()
+        model._optimizer.step()
+    tau = sac._tau.get_value()
+    for online, slow in zip(critic.model, target.model):
+        slow.set_weights(tau * online.get_weights() + (1 - tau) * slow.get_weights())
+
+
+def sac_weights(sac) -> dict[str, np.ndarray]:
+    return {"actor": sac.policy.get_weights(), "log_alpha": np.array([sac._log_alpha.item()]),
+            "critics": np.concatenate([m.get_weights() for m in sac._critic_approximator.model]),
+            "targets": np.concatenate([m.get_weights() for m in sac._target_critic_approximator.model])}
+
+
 def test_both_sacs_learn_a_few_hundred_steps(locomotion):
+    """Both learners fit during a two-agent run, and each one's update is the SAC update: on a
+    batch of its replay memory, ``fit`` moves actor, temperature, critics and target critics to
+    exactly where :func:`sac_update_by_hand` moves a copy of it."""
+    import copy
     torch.manual_seed(0)
     env = Go1Navigation(NavigationEnvConfig(), n_envs=1, seed=0)
-    small = SACConfig(batch_size=16, initial_replay_size=16, warmup_transitions=24, hidden=(32, 32))
+    small = SACConfig(batch_size=16, initial_replay_size=16, warmup_transitions=24, hidden=(32, 32),
+                      max_replay_size=100)  # a small memory: quick to copy
     protagonist = build_protagonist(env, locomotion, "sac", small)
     adversary = build_adversary(env, "sac", small)
-    before = [protagonist.inner.policy.get_weights().copy(), adversary.inner.policy.get_weights().copy()]
     core = TwoAgentCore(protagonist, adversary, env)
     core.run(n_steps=400, learners=("protagonist", "adversary"), n_steps_per_fit=env.k)
-    for agent, w0 in zip((protagonist, adversary), before):
-        assert agent.inner._replay_memory.size == 400 // env.k
-        assert not np.allclose(agent.inner.policy.get_weights(), w0)
+    for agent in (protagonist, adversary):
+        sac = agent.inner
+        assert sac._replay_memory.size == 400 // env.k > small.warmup_transitions  # actor trains
+        batch = sac._replay_memory.get(small.batch_size)
+        sac._replay_memory.get = lambda n, batch=batch: batch
+        by_hand = copy.deepcopy(sac)
+        before = sac_weights(sac)
+        torch.manual_seed(1)
+        sac.fit([])
+        sac_update_by_hand(by_hand, batch, seed=1)
+        fitted, expected = sac_weights(sac), sac_weights(by_hand)
+        for part in before:
+            step = np.abs(fitted[part] - before[part]).max()
+            assert step > 1e-5, part  # each part learned (Adam steps of ~3e-4) ...
+            assert np.allclose(fitted[part], expected[part], rtol=0, atol=1e-7), part  # as SAC does
     assert np.isfinite(protagonist.inner._log_alpha.item())
 
 

@@ -1,4 +1,5 @@
-"""PPO on the Go1: learning on a tiny budget, save/load, resume, finished runs, bad input."""
+"""PPO on the Go1: the update (clipped surrogate, KL-adaptive step size) against hand-worked
+numbers, a tiny training run, save/load, resume, finished runs, bad input."""
 import csv
 import json
 import shlex
@@ -27,18 +28,114 @@ def read_log(path):
         return list(csv.DictReader(fh))
 
 
-def test_tiny_training_run_survives_longer(tmp_path):
+def test_tiny_training_run_logs_every_iteration(tmp_path):
     summary = LocomotionTrainer(TINY, tmp_path).train(quiet=True)
     assert summary["env_steps"] == 32 * 32 * 16
     rows = read_log(tmp_path / "log.csv")
-    assert len(rows) == 16
-    def mean_len(rs):
-        vals = [float(r["mean_episode_length"]) for r in rs if r["mean_episode_length"] != "nan"]
-        return np.mean(vals)
-    # a random policy falls within ~30 steps; a few PPO updates keep it standing much longer
-    assert mean_len(rows[-4:]) > 1.25 * mean_len(rows[:4])
+    assert [int(r["iteration"]) for r in rows] == list(range(1, 17))
+    lo, hi = TINY.ppo.lr_bounds
+    assert all(lo <= float(r["lr"]) <= hi and np.isfinite(float(r["actor_loss"])) for r in rows)
     for term in ("reward_tracking_lin_vel", "reward_height", "reward_feet_symmetry"):
         assert term in rows[0]
+
+
+def tiny_ppo(**ppo):
+    """A PPO agent on a 3-dimensional state, 2-dimensional action problem; seeded, so two calls
+    give the same networks."""
+    from mushroom_rl.core import MDPInfo
+    from mushroom_rl.utils.spaces import Box
+    info = MDPInfo(Box(-np.ones(3), np.ones(3)), Box(-np.ones(2), np.ones(2)), 0.99, 10)
+    torch.manual_seed(0)
+    return build_ppo_agent(info, PPOConfig(normalize_observations=False, actor_hidden=(8,),
+                                           critic_hidden=(8,), **ppo))
+
+
+def test_kl_adaptive_learning_rate_rule_by_hand():
+    """Table 1's target KL 0.03: divide by 1.5 above 0.06, multiply by 1.5 below 0.015 (a KL of
+    exactly 0, the first minibatch of a fit, says nothing), inside lr_bounds."""
+    agent = tiny_ppo(target_kl=0.03, actor_lr=1e-3, lr_bounds=(1e-5, 1e-3))
+    steps = [(0.07, 1e-3 / 1.5), (0.06, 1e-3 / 1.5), (0.03, 1e-3 / 1.5), (0.015, 1e-3 / 1.5),
+             (0.01, 1e-3), (0.001, 1e-3), (0.0, 1e-3)]  # the last two: capped, no information
+    for kl, lr in steps:
+        agent._adapt_lr(kl)
+        assert agent.learning_rate == pytest.approx(lr, rel=1e-12), kl
+    for _ in range(11):  # 1e-3 / 1.5 ** 11 = 1.16e-5, one more division would be 7.7e-6
+        agent._adapt_lr(1.0)
+    assert agent.learning_rate == pytest.approx(1e-3 / 1.5 ** 11, rel=1e-12)
+    agent._adapt_lr(1.0)
+    assert agent.learning_rate == 1e-5
+    assert all(group["lr"] == 1e-5 for group in agent._optimizer.param_groups)
+
+
+def test_policy_step_is_adams_step_on_the_clipped_surrogate():
+    """One minibatch whose probability ratios are set to 0.5, 1.0, 1.5, 0.9 with advantages
+    +1, -1, +1, -1: PPO's objective min(r A, clip(r, 0.8, 1.2) A) is 0.5, -1, 1.2, -0.9, so the
+    loss is -(-0.2 / 4) = 0.05 and 2 of 4 ratios are outside the clip range; the actor's new
+    parameters are one (clipped-gradient) Adam step on that loss, written here case by case
+    (A > 0: min(r, 1.2) A; A < 0: max(r, 0.8) A)."""
+    agent, twin = tiny_ppo(minibatch_size=4, n_epochs_policy=1), tiny_ppo()
+    assert all(torch.equal(a, b) for a, b in zip(agent.policy.parameters(), twin.policy.parameters()))
+    g = torch.Generator().manual_seed(3)
+    obs, act = torch.randn(4, 3, generator=g), torch.randn(4, 2, generator=g)
+    ratio = torch.tensor([[0.5], [1.0], [1.5], [0.9]])
+    adv = torch.tensor([[1.0], [-1.0], [1.0], [-1.0]])
+    with torch.no_grad():
+        old_log_p = agent.policy.distribution_t(obs).log_prob(act)[:, None] - torch.log(ratio)
+    agent._update_policy(obs, act, adv, old_log_p)
+    stats = agent.fit_stats
+    assert stats["actor_loss"] == pytest.approx(0.05, abs=1e-6)
+    assert stats["clip_fraction"] == 0.5
+    assert stats["kl"] == 0.0 and stats["lr"] == 1e-3  # nothing moved before the only step
+
+    r = torch.exp(twin.policy.distribution_t(obs).log_prob(act)[:, None] - old_log_p)
+    objective = torch.where(adv > 0, torch.minimum(r, torch.tensor(1.2)) * adv,
+                            torch.maximum(r, torch.tensor(0.8)) * adv)
+    before = [p.detach().clone() for p in twin.policy.parameters()]
+    optimiser = torch.optim.Adam(twin.policy.parameters(), lr=1e-3)
+    (-objective.mean()).backward()
+    torch.nn.utils.clip_grad_norm_(twin.policy.parameters(), 1.0)
+    optimiser.step()
+    moved = max(float((p.detach() - b).abs().max()) for p, b in zip(twin.policy.parameters(), before))
+    assert moved == pytest.approx(1e-3, rel=1e-3)  # Adam's first step: lr per coordinate
+    for ours, expected in zip(agent.policy.parameters(), twin.policy.parameters()):
+        assert torch.allclose(ours, expected, rtol=0, atol=1e-6)
+
+
+def test_each_minibatch_step_size_follows_the_kl_to_the_policy_before_the_update():
+    """Three minibatches: before each step the learning rate is adapted to KL(policy before the
+    update || current policy), here recomputed in float64 from the policy's mean and std. The
+    first KL is 0 (nothing moved); Adam's first step of lr 0.5 moves each log std by 0.5, a KL
+    of at least 2 x (0.5 + exp(-1) / 2 - 0.5) = 0.37 > 2 x 0.03, so the rate drops to 0.5 / 1.5."""
+    from torch.distributions import Independent, Normal, kl_divergence
+    agent = tiny_ppo(minibatch_size=4, n_epochs_policy=1, actor_lr=0.5, lr_bounds=(1e-5, 1.0))
+    g = torch.Generator().manual_seed(5)
+    obs = torch.randn(1, 3, generator=g).repeat(12, 1)  # one state: any minibatch has its KL
+    act, adv = torch.randn(12, 2, generator=g), torch.randn(12, 1, generator=g)
+    with torch.no_grad():
+        old_log_p = agent.policy.distribution_t(obs).log_prob(act)[:, None]
+    seen = []
+    adapt = agent._adapt_lr
+
+    def spy(kl):
+        with torch.no_grad():
+            seen.append({"kl": kl, "lr": agent.learning_rate,
+                         "mu": agent.policy.mean_t(obs[:1]).double(),
+                         "sigma": torch.exp(agent.policy._log_sigma).double()})
+        adapt(kl)
+        seen[-1]["lr_after"] = agent.learning_rate
+    agent._adapt_lr = spy
+    agent._update_policy(obs, act, adv, old_log_p)
+    assert len(seen) == 3
+    old = Independent(Normal(seen[0]["mu"], seen[0]["sigma"]), 1)
+    for step in seen:
+        kl = float(kl_divergence(old, Independent(Normal(step["mu"], step["sigma"]), 1)))
+        assert step["kl"] == pytest.approx(kl, rel=1e-5, abs=1e-12)
+        expected = (max(1e-5, step["lr"] / 1.5) if step["kl"] > 0.06 else
+                    min(1.0, step["lr"] * 1.5) if 0 < step["kl"] < 0.015 else step["lr"])
+        assert step["lr_after"] == pytest.approx(expected, rel=1e-12)
+    assert seen[0]["kl"] == 0.0 and seen[0]["lr_after"] == 0.5
+    assert seen[1]["kl"] > 0.37 and seen[1]["lr_after"] == pytest.approx(0.5 / 1.5)
+    assert agent.fit_stats["kl"] == pytest.approx(np.mean([s["kl"] for s in seen]))
 
 
 def test_policy_save_load_round_trip(tmp_path):

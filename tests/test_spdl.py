@@ -18,9 +18,31 @@ def test_gamma_kl_matches_numerical_integration(p, q):
     assert gamma_kl(*p, *q) == pytest.approx(numeric, rel=1e-6, abs=1e-9)
 
 
-def test_reference_sizing_and_logpdf():
+def test_reference_sizing():
     assert gamma_kl(50, 1000, 1, 1000) == pytest.approx(46.6, abs=0.05)  # ~100 updates of eps 0.5
-    assert gamma_logpdf(0.3, 2.0, 3.0) == pytest.approx(stats.gamma(2.0, scale=1 / 3).logpdf(0.3))
+
+
+def test_logpdf_equals_scipy_on_a_grid():
+    """The written-out log-density is scipy's up to rounding, over the shapes and rates the
+    curriculum visits (QARL's and ours initial, the target, between) and alpha over 7 decades."""
+    alpha = np.logspace(-6, 1, 141)
+    for shape in (0.5, 1.0, 2.0, 17.3, 50.0, 300.0):
+        for rate in (0.3, 1.0, 50.0, 112.7, 1000.0):
+            ours = gamma_logpdf(alpha, shape, rate)
+            theirs = stats.gamma.logpdf(alpha, shape, scale=1.0 / rate)
+            assert ours == pytest.approx(theirs, rel=1e-12, abs=1e-12), (shape, rate)
+
+
+@pytest.mark.parametrize("shape,rate", [(50.0, 50.0), (50.0, 1000.0), (1.0, 1000.0), (0.4, 2.0)])
+def test_sampling_keeps_numpys_stream(shape, rate):
+    """sample draws exactly what numpy's ``rng.gamma`` draws from the same seed, and leaves the
+    generator in the same state (the same stream for what follows)."""
+    cur = GammaCurriculum(SPDLConfig(init_shape=shape, init_rate=rate), seed=11)
+    rng = np.random.default_rng(11)
+    for n in (1, 7, 30):
+        expected = np.maximum(rng.gamma(shape, 1.0 / rate, size=n), 1e-12)
+        assert np.array_equal(cur.sample(n), expected)
+    assert cur.rng.bit_generator.state == rng.bit_generator.state
 
 
 def test_kl_gradient_matches_finite_differences():

@@ -52,12 +52,32 @@ class ScheduleConfig:
         require(self.fit_every >= 1, f"fit_every={self.fit_every} must be >= 1")
 
 
-XI_DEFAULT = 150.0
-"""The SPDL threshold on the protagonist's discounted return (gamma 0.99 per navigation step):
-walking to the target at ~0.8 m/s earns ~1.25 per navigation step (progress + heading), staying
-there ~10.5; an episode that reaches the target after ~14 s and stays scores ~150-200, one that
-reaches it after 7 s ~440, one that stalls about -860. xi = 150 lets the curriculum advance once
-the protagonist usually reaches the target within ~15 s."""
+def xi_between_success_and_failure(env: NavigationEnvConfig, reach_s: float = 9.0,
+                                   speed: float = 0.8) -> float:
+    """The SPDL threshold xi on the protagonist's discounted return J (eq. 2), midway between an
+    episode that succeeds and one that fails, from Table 4's terms as ``env`` pays them.
+
+    Walking to the target at ``speed`` m/s, facing it, earns ``moving_to_target * speed +
+    heading`` per navigation step (1.3 with the defaults); standing at the target ``reach_target
+    + heading`` (10.5). With gamma per navigation step and H navigation steps per episode:
+
+        J_success = sum_{t < T} gamma^t 1.3 + sum_{T <= t < H} gamma^t 10.5   (reached at T),
+        J_failure = sum_{t < H} gamma^t 1.3   (walking all episode, never reaching it),
+
+    and xi = (J_success + J_failure) / 2. For 20-s episodes and T = 9 s (a 6-m room at ~0.7
+    m/s): J_success = 361, J_failure = 113, xi = 237; the paper-scale logs give mean J of about
+    100 + 320 x (success rate), so the curriculum advances while about half of the episodes or
+    more succeed against the current adversary, and stops when the protagonist fails against it
+    (the paper gives no value: docs/deviations.md; the older default xi = 150 lay at the failing
+    episodes' level and never bound)."""
+    gamma, k = env.gamma, env.decimation
+    horizon = env.horizon // k
+    reach = int(round(reach_s * env.nav_hz))
+    walking = env.scales.moving_to_target * speed + env.scales.heading
+    at_target = env.scales.reach_target + env.scales.heading
+    discount = gamma ** np.arange(horizon)
+    success = walking * discount[:reach].sum() + at_target * discount[reach:].sum()
+    return float(round((success + walking * discount.sum()) / 2, 1))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,7 +92,7 @@ class AdversarialTrainConfig:
     """The navigation SAC (Table 2)."""
     adversary: SACConfig = SACConfig()
     """The adversary SAC (Table 2)."""
-    spdl: SPDLConfig = SPDLConfig(xi=XI_DEFAULT)
+    spdl: SPDLConfig = SPDLConfig(xi=xi_between_success_and_failure(NavigationEnvConfig()))
     """The temperature curriculum (Hi-QARL only)."""
     schedule: ScheduleConfig = ScheduleConfig()
     """Who learns when."""
@@ -103,13 +123,14 @@ def _small_sac(**kw) -> SACConfig:
     return dataclasses.replace(SACConfig(), initial_replay_size=256, warmup_transitions=500, **kw)
 
 
+_QUICK_ENV = dataclasses.replace(NavigationEnvConfig(), episode_s=12.0)
+
 PRESETS: dict[str, AdversarialTrainConfig] = {
     # Minutes per run on one core (~6 s per iteration): the whole pipeline and the first steps
     # of learning, not the paper's numbers.
     "quick": AdversarialTrainConfig(
-        iterations=30, env=dataclasses.replace(NavigationEnvConfig(), episode_s=12.0),
-        protagonist=_small_sac(), adversary=_small_sac(),
-        spdl=dataclasses.replace(SPDLConfig(xi=XI_DEFAULT), buffer_size=10)),
+        iterations=30, env=_QUICK_ENV, protagonist=_small_sac(), adversary=_small_sac(),
+        spdl=SPDLConfig(xi=xi_between_success_and_failure(_QUICK_ENV), buffer_size=10)),
     # The paper's settings as far as it gives them (Table 2 SAC; QARL's 200 iterations).
     "paper": AdversarialTrainConfig(),
 }
@@ -125,7 +146,9 @@ LOG_FIELDS = ["iteration", "episodes", "env_steps", "wall_s", "success_rate",
               "success_rate_protagonist_phase", "collision_rate", "fall_rate", "reach_rate",
               "protagonist_return", "protagonist_discounted_return", "adversary_return",
               "episode_length", "temperature_mean", "spdl_shape", "spdl_rate", "spdl_mean",
-              "spdl_kl_to_target", "spdl_status", "adversary_entropy", "protagonist_beta",
+              "spdl_kl_to_target", "spdl_status", "spdl_expected_return", "spdl_is_return",
+              "spdl_ess", "spdl_performance_active", "spdl_trust_active", "spdl_starts",
+              "adversary_entropy", "protagonist_beta",
               "adversary_alpha", "protagonist_critic_loss", "protagonist_actor_loss",
               "adversary_critic_loss", "adversary_actor_loss"] + [
     "reward_" + term for term in NavigationStep.TERM_NAMES]
@@ -255,6 +278,11 @@ class AdversarialTrainer:
             "temperature_mean": mean([r.temperature for r in records]),
             "spdl_status": spdl_info.get("status", ""),
         }
+        for key in ("expected_return", "is_return", "ess", "performance_active", "trust_active",
+                    "starts"):  # at updates only: the gate and the importance sampling
+            if key in spdl_info:
+                row["spdl_" + key] = (int(spdl_info[key]) if isinstance(spdl_info[key], bool)
+                                      else spdl_info[key])
         if self.spec.curriculum:
             row.update({"spdl_shape": curriculum.shape, "spdl_rate": curriculum.rate,
                         "spdl_mean": curriculum.mean, "spdl_kl_to_target": curriculum.kl_to_target()})

@@ -14,7 +14,7 @@ objective (scalars compared; the QARL code compared a (value, gradient) tuple).
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Literal
+from typing import Any, Callable, Literal
 
 import numpy as np
 from scipy import optimize, special, stats
@@ -57,6 +57,12 @@ class SPDLConfig:
         require(isinstance(self.xi, (int, float)) and np.isfinite(self.xi),
                 f"xi={self.xi!r} must be a finite number")
         require(self.buffer_size >= 2, f"buffer_size={self.buffer_size} must be >= 2")
+
+
+N_STARTS = 4
+"""Starting points of each solve of eq. 2: the old parameters and the best feasible grid points."""
+GRID_POINTS = 41
+"""Grid points per parameter over the trust region, from which the starting points are chosen."""
 
 
 # ---------------------------------------------------------------------- Gamma algebra
@@ -134,7 +140,9 @@ class GammaCurriculum:
         if j_old >= cfg.xi:
             self.threshold_reached = True
         elif self.threshold_reached or cfg.before_threshold == "freeze":
-            info["status"] = "below threshold: no update"
+            info.update({"status": "below threshold: no update", "is_return": j_old,
+                         "ess": float(len(alphas)), "performance_active": True,
+                         "trust_active": False, "starts": 0})
             return self._finish(info)
 
         def unpack(x: np.ndarray) -> tuple[float, float]:
@@ -172,23 +180,50 @@ class GammaCurriculum:
         else:  # before_threshold == "maximize_performance"
             objective = lambda x: tuple(-v for v in perf(x))  # noqa: E731
             constraints = [trust]
-        try:
-            result = optimize.minimize(objective, x0, jac=True, method="trust-constr",
-                                       constraints=constraints,
-                                       options={"maxiter": 200, "gtol": 1e-8, "xtol": 1e-10})
-            x, ok = result.x, bool(result.success)
-        except (ValueError, np.linalg.LinAlgError, FloatingPointError) as err:
-            x, ok, result = x0, False, None
-            info["solver_error"] = f"{type(err).__name__}: {err}"
-        feasible = (kl_old(x)[0] <= cfg.eps * (1 + 1e-6) and
+
+        def feasible(x: np.ndarray) -> bool:
+            return (kl_old(x)[0] <= cfg.eps * (1 + 1e-6) and
                     (not self.threshold_reached or perf(x)[0] >= cfg.xi - 1e-9))
-        improved = float(objective(x)[0]) < float(objective(x0)[0])  # scalars, not (value, grad)
-        if feasible and (ok or improved):
+
+        # trust-constr finds a local optimum: start it from the old parameters and from the best
+        # feasible points of a grid over the trust region; keep the best feasible answer
+        grid = [x for x in _trust_region_grid(x0, lambda x: kl_old(x)[0], cfg.eps)
+                if feasible(x)]
+        grid.sort(key=lambda x: float(objective(x)[0]))
+        starts = [x0] + grid[:N_STARTS - 1]
+        best, best_ok, errors = None, False, []
+        if len(starts) > 1:  # a feasible grid point is an answer too (not a converged one)
+            best = starts[1] if float(objective(starts[1])[0]) < float(objective(x0)[0]) else None
+        for start in starts:
+            try:
+                result = optimize.minimize(objective, start, jac=True, method="trust-constr",
+                                           constraints=constraints,
+                                           options={"maxiter": 200, "gtol": 1e-8, "xtol": 1e-10})
+            except (ValueError, np.linalg.LinAlgError, FloatingPointError) as err:
+                errors.append(f"{type(err).__name__}: {err}")
+                continue
+            if feasible(result.x) and (best is None or float(objective(result.x)[0])
+                                       <= float(objective(best)[0])):
+                best, best_ok = result.x, bool(result.success)
+        if errors:
+            info["solver_error"] = errors[0]
+        improved = best is not None and float(objective(best)[0]) < float(objective(x0)[0])
+        if best is not None and (best_ok or improved):  # scalars compared, not (value, grad)
+            x = best
             self.shape, self.rate = unpack(x)
-            info["status"] = "solved" if ok else "accepted feasible improvement"
+            info["status"] = "solved" if best_ok else "accepted feasible improvement"
         else:
+            x = x0
             info["status"] = "solver failed: kept the old distribution"
-        info["kl_step"] = gamma_kl(self.shape, self.rate, *old)
+        a, b = unpack(x)
+        w = np.exp(gamma_logpdf(alphas, a, b) - log_p_old)
+        info.update({
+            "kl_step": gamma_kl(self.shape, self.rate, *old), "starts": len(starts),
+            "is_return": float(np.mean(w * returns)),
+            "ess": float(w.sum() ** 2 / np.sum(w ** 2)),
+            "performance_active": bool(self.threshold_reached and perf(x)[0]
+                                       <= cfg.xi + 1e-3 * max(1.0, abs(cfg.xi))),
+            "trust_active": bool(kl_old(x)[0] >= cfg.eps * (1 - 1e-3))})
         return self._finish(info)
 
     def _finish(self, info: dict[str, Any]) -> dict[str, Any]:
@@ -213,3 +248,25 @@ class GammaCurriculum:
         self.threshold_reached = bool(state["threshold_reached"])
         self.n_updates = int(state["n_updates"])
         self.rng.bit_generator.state = state["rng"]
+
+
+def _trust_region_grid(x0: np.ndarray, kl: Callable[[np.ndarray], float], eps: float,
+                       n: int = GRID_POINTS) -> list[np.ndarray]:
+    """The points of an ``n``-per-axis grid (log-parameters) inside the trust region
+    ``kl(x) <= eps`` around ``x0``; the grid spans the region's extent along 16 directions (2
+    for the shape alone), each found by bisection."""
+    dim = len(x0)
+    directions = ([np.array([1.0]), np.array([-1.0])] if dim == 1 else
+                  [np.array([np.cos(t), np.sin(t)]) for t in np.arange(16) * np.pi / 8])
+    extent = 0.0
+    for d in directions:
+        lo, hi = 0.0, 1.0
+        while kl(x0 + hi * d) < eps and hi < 1e3:
+            lo, hi = hi, 2 * hi
+        for _ in range(50):
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if kl(x0 + mid * d) < eps else (lo, mid)
+        extent = max(extent, hi)
+    axis = np.linspace(-extent, extent, n)
+    offsets = np.stack(np.meshgrid(*[axis] * dim, indexing="ij"), axis=-1).reshape(-1, dim)
+    return [x0 + o for o in offsets if kl(x0 + o) <= eps]

@@ -122,3 +122,67 @@ def test_bad_input():
     cur = GammaCurriculum(SPDLConfig())
     with pytest.raises(ValueError, match="alpha=0.0 must be a positive number"):
         cur.add(0.0, 1.0)
+
+
+def two_bump_buffer():
+    """30 temperatures from Gamma(20, 20) whose returns peak near alpha = 0.82 and 1.30: the
+    importance-sampled performance constraint has two feasible basins."""
+    rng = np.random.default_rng(97)
+    alphas = rng.gamma(20.0, 1 / 20.0, 30)
+    c1, c2 = rng.uniform(0.6, 1.0), rng.uniform(1.0, 1.5)
+    returns = 100 * (np.exp(-((alphas - c1) / 0.08) ** 2)
+                     + np.exp(-((alphas - c2) / 0.08) ** 2)) - rng.uniform(20, 60)
+    return alphas, returns, float(np.mean(returns)) - rng.uniform(0, 5)
+
+
+def grid_optimum(alphas, returns, xi, eps, old=(20.0, 20.0)):
+    """min KL(p || Gamma(1, 1000)) over a 121 x 121 grid of log-parameters, feasible points only."""
+    best = np.inf
+    for dx in np.linspace(-1.5, 1.5, 121):
+        for dy in np.linspace(-1.5, 1.5, 121):
+            a, b = np.exp(np.log(old) + [dx, dy])
+            if gamma_kl(a, b, *old) > eps:
+                continue
+            w = np.exp(gamma_logpdf(alphas, a, b) - gamma_logpdf(alphas, *old))
+            if np.mean(w * returns) >= xi:
+                best = min(best, gamma_kl(a, b, 1, 1000))
+    return best
+
+
+def test_the_update_finds_the_better_of_two_local_optima(monkeypatch):
+    from hiqarl import spdl
+    alphas, returns, xi = two_bump_buffer()
+    reference = grid_optimum(alphas, returns, xi, eps=1.0)
+    results = {}
+    for starts in (1, spdl.N_STARTS):
+        monkeypatch.setattr(spdl, "N_STARTS", starts)
+        c = GammaCurriculum(SPDLConfig(init_shape=20.0, init_rate=20.0, eps=1.0, xi=xi,
+                                       buffer_size=30))
+        for a, j in zip(alphas, returns):
+            c.add(a, j)
+        info = c.update()
+        w = np.exp(gamma_logpdf(alphas, c.shape, c.rate) - gamma_logpdf(alphas, 20.0, 20.0))
+        assert np.mean(w * returns) >= xi - 1e-6 and gamma_kl(c.shape, c.rate, 20, 20) <= 1 + 1e-6
+        results[starts] = c.kl_to_target()
+    assert results[1] > reference + 100  # from the old parameters alone: the worse basin
+    assert results[spdl.N_STARTS] <= reference + 1.0  # the grid's optimum, to its resolution
+    assert info["performance_active"] and info["starts"] == spdl.N_STARTS
+    w = np.exp(gamma_logpdf(alphas, c.shape, c.rate) - gamma_logpdf(alphas, 20.0, 20.0))
+    assert info["ess"] == pytest.approx(w.sum() ** 2 / np.sum(w ** 2)) and 1 <= info["ess"] <= 30
+    assert info["is_return"] == pytest.approx(np.mean(w * returns))
+
+
+def test_xi_lies_midway_between_a_succeeding_and_a_failing_episode():
+    """Paper defaults: 1.3 per navigation step walking (0.8 m/s + heading 0.5), 10.5 at the
+    target (10 + 0.5), gamma 0.99, 200 navigation steps, reached after 90 (9 s): geometric sums."""
+    from environments.navigation_config import NavigationEnvConfig
+    from hiqarl.adversarial_training import PRESETS, xi_between_success_and_failure
+    g = 0.99
+    success = 1.3 * (1 - g ** 90) / (1 - g) + 10.5 * (g ** 90 - g ** 200) / (1 - g)
+    failure = 1.3 * (1 - g ** 200) / (1 - g)
+    assert xi_between_success_and_failure(NavigationEnvConfig()) == pytest.approx(
+        (success + failure) / 2, abs=0.05)
+    assert PRESETS["paper"].spdl.xi == pytest.approx(237.1)
+    quick = (1.3 * (1 - g ** 90) / (1 - g) + 10.5 * (g ** 90 - g ** 120) / (1 - g)
+             + 1.3 * (1 - g ** 120) / (1 - g)) / 2  # 12-s episodes: 120 navigation steps
+    assert PRESETS["quick"].spdl.xi == pytest.approx(quick, abs=0.05)

@@ -2,8 +2,9 @@
 
 Every k control steps the navigation SAC picks ``(vx, vy, wz)`` in [-1, 1]^3 from the navigation
 observation; the action is mapped linearly onto the command range the locomotion policy was
-trained on and put into the locomotion observation's command slot; the frozen PPO policy then
-turns it into joint targets at every 50 Hz step. The returned action is
+trained on, passed through a rate limiter at every 50 Hz step (when one is given:
+:mod:`agents.command_rate`) and put into the locomotion observation's command slot; the frozen
+PPO policy then turns it into joint targets. The returned action is
 ``[12 joint targets | 3 navigation actions]``: the Core sends the joint targets to the
 environment and the dataset keeps the navigation action for learning.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from mushroom_rl.core import Agent
 
+from agents.command_rate import CommandRateLimiter
 from agents.decimated import DecimatedAgent
 from agents.locomotion_policy import LocomotionPolicy
 from environments.locomotion import obs_slice as loco_obs_slice
@@ -33,15 +35,21 @@ class HierarchicalNavigationAgent(DecimatedAgent):
     """Navigation SAC (``inner``) every ``k`` steps, frozen locomotion PPO every step."""
 
     def __init__(self, mdp_info, nav_sac: Agent, locomotion: LocomotionPolicy, k: int,
-                 nav_slice: slice, loco_slice: slice):
+                 nav_slice: slice, loco_slice: slice,
+                 command_rate_limit: tuple[float, float, float] | None = None):
         super().__init__(mdp_info, nav_sac, k, nav_slice)
         self.locomotion = locomotion
         self.loco_slice = loco_slice
         self.commands = locomotion.env_config.commands
         self.command = np.zeros(3)
         self._command_slot = loco_obs_slice("command")
+        self.command_rate_limit = None if command_rate_limit is None else tuple(command_rate_limit)
+        """Rates of the command limiter (vx, vy m/s^2, wz rad/s^2), or None: no limiter."""
+        self._limiter = (None if command_rate_limit is None else CommandRateLimiter(
+            command_rate_limit, locomotion.env_config.sim.control_dt))
         self._add_save_attr(locomotion="mushroom", loco_slice="pickle", commands="pickle",
-                            command="numpy", _command_slot="pickle")
+                            command="numpy", _command_slot="pickle",
+                            command_rate_limit="pickle", _limiter="pickle")
 
     @property
     def action_slot(self) -> slice:
@@ -51,9 +59,16 @@ class HierarchicalNavigationAgent(DecimatedAgent):
     def env_action_slot(self) -> slice:
         return JOINTS
 
+    def episode_start(self) -> None:
+        super().episode_start()
+        if getattr(self, "_limiter", None) is not None:
+            self._limiter.reset()
+
     def draw_action(self, state: np.ndarray) -> np.ndarray:
         nav_action = self.decide(state)
         self.command = command_from_action(nav_action, self.commands)
+        if getattr(self, "_limiter", None) is not None:
+            self.command = self._limiter(self.command)
         loco_obs = np.array(state[self.loco_slice], dtype=np.float64)
         loco_obs[self._command_slot] = self.command
         joints = self.locomotion.act(loco_obs)

@@ -39,7 +39,9 @@ def build_protagonist(env: Go1Navigation, locomotion: LocomotionPolicy,
     info = decision_info(env, index, 3)
     inner = {"sac": lambda: build_sac(info, sac), "random": lambda: UniformRandomAgent(info, seed),
              "scripted": lambda: ScriptedNavigator(info)}[policy]()
-    return HierarchicalNavigationAgent(env.info, inner, locomotion, env.k, index, env.loco_slice)
+    rate = env.nav_cfg.command_rate_limit if env.nav_cfg.limit_command_rate else None
+    return HierarchicalNavigationAgent(env.info, inner, locomotion, env.k, index, env.loco_slice,
+                                       command_rate_limit=rate)
 
 
 def build_adversary(env: Go1Navigation,

@@ -2,9 +2,13 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from environments.locomotion_config import CommandRange, LocomotionEnvConfig, RandomizationConfig
 from environments.navigation_layouts import LAYOUTS
+
+COMMAND_RATE_LIMIT = (2.0, 2.0, 4.0)
+"""The default rate limit between the levels: vx, vy in m/s^2, wz in rad/s^2."""
 from foundation.config import require
 
 
@@ -44,6 +48,12 @@ class NavigationEnvConfig:
     """Rate of the navigation and adversary policies (Hz); must divide the 50 Hz control rate."""
     history: int = 3
     """Navigation frames in the observation (current first), spaced one navigation step apart."""
+    limit_command_rate: bool = True
+    """The hierarchical agent passes its commands to the locomotion policy through a rate
+    limiter (agents/command_rate.py). Without it the shipped gait fell in 6 of 100 episodes of
+    commands changed every 0.1 s; with it in none (docs/locomotion.md)."""
+    command_rate_limit: tuple[float, float, float] = COMMAND_RATE_LIMIT
+    """The limiter's rates: vx, vy in m/s^2, wz in rad/s^2."""
     obstacle_speed: float = 0.3
     """Adversary action 1 moves the obstacle at this lateral speed (m/s). The paper is silent.
     0.3 m/s leaves a rational blocker beatable: its 0.8-m box can cover the lane up to 0.1 m
@@ -76,6 +86,9 @@ class NavigationEnvConfig:
                 f"nav_hz={self.nav_hz} must divide the control rate {control_hz:g} Hz "
                 f"(allowed e.g. {[control_hz / k for k in (1, 2, 5, 10)]})")
         require(self.history >= 1, f"history={self.history} must be >= 1")
+        require(len(self.command_rate_limit) == 3 and all(
+            math.isfinite(r) and r > 0 for r in self.command_rate_limit),
+            f"command_rate_limit={self.command_rate_limit} must be three positive numbers")
         require(self.obstacle_speed >= 0, f"obstacle_speed={self.obstacle_speed} must be >= 0")
         require(self.reach_radius > 0 and self.episode_s > 0, "reach_radius and episode_s > 0")
         layout = LAYOUTS[self.layout]

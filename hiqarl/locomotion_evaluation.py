@@ -1,7 +1,9 @@
 """Velocity-tracking evaluation of a locomotion policy: fall rate and tracking errors.
 
 Episodes of 20 s (1000 steps at 50 Hz); commands resampled every 4 s uniformly in the range the
-navigation level commands; no pushes; errors measured from 0.5 s after each command change.
+navigation level commands; no pushes; errors measured from 0.5 s after each command change, against
+the command drawn. The ``navigation`` profile draws a command every 0.1 s (the navigation level's
+rate) and passes it through the hierarchical agent's rate limiter (:mod:`agents.command_rate`).
 """
 from __future__ import annotations
 
@@ -10,9 +12,11 @@ from typing import Any
 
 import numpy as np
 
+from agents.command_rate import CommandRateLimiter
 from agents.locomotion_policy import LocomotionPolicy
-from environments.locomotion import Go1Locomotion
+from environments.locomotion import COMMAND_SLICE, Go1Locomotion
 from environments.locomotion_config import CommandRange
+from environments.navigation_config import COMMAND_RATE_LIMIT
 from foundation.config import ConfigError, require
 from hiqarl.vector_core import VectorCore
 
@@ -37,6 +41,10 @@ class LocomotionEvalConfig:
     """Whether the training pushes stay on during evaluation."""
     max_envs: int = 64
     """Episodes run in parallel."""
+    limit_command_rate: bool = False
+    """Pass the commands through the rate limiter before the policy sees them."""
+    command_rate_limit: tuple[float, float, float] = COMMAND_RATE_LIMIT
+    """The limiter's vx, vy (m/s^2) and wz (rad/s^2) rates."""
 
     def validate(self) -> None:
         require(self.episodes >= 1, f"episodes={self.episodes} must be >= 1")
@@ -58,11 +66,40 @@ def evaluate_locomotion(policy: LocomotionPolicy, cfg: LocomotionEvalConfig) -> 
     dt = trained.sim.control_dt
     env_cfg = dataclasses.replace(trained, commands=cfg.commands, randomization=rand,
                                   horizon=int(round(cfg.episode_s / dt)))
-    env = Go1Locomotion(env_cfg, n_envs=min(cfg.episodes, cfg.max_envs), seed=cfg.seed)
+    n_envs = min(cfg.episodes, cfg.max_envs)
+    env = (_RateLimitedCommands(env_cfg, cfg.command_rate_limit, n_envs=n_envs, seed=cfg.seed)
+           if cfg.limit_command_rate else Go1Locomotion(env_cfg, n_envs=n_envs, seed=cfg.seed))
     env.penalty_factor_override = 1.0
     core = VectorCore(policy, env)
     dataset, info = core.evaluate(n_episodes=cfg.episodes, get_env_info=True)
     return tracking_metrics(dataset, info, dt, cfg.settle_s)
+
+
+PROFILES: dict[str, LocomotionEvalConfig] = {
+    "default": LocomotionEvalConfig(),
+    # the commands the navigation level can send: a new one every 0.1 s (its 10 Hz)
+    "navigation": LocomotionEvalConfig(episodes=100, command_interval_s=0.1, settle_s=0.0),
+}
+"""Command schedules; either may go through the rate limiter (``limit_command_rate``)."""
+
+
+class _RateLimitedCommands(Go1Locomotion):
+    """The locomotion task whose observation carries the drawn commands after the rate limiter
+    (the metrics compare with the drawn ones)."""
+
+    def __init__(self, config, rate: tuple[float, float, float], n_envs: int, seed: int):
+        self._limiter = CommandRateLimiter(rate, config.sim.control_dt, n_envs)
+        super().__init__(config, n_envs=n_envs, seed=seed)
+
+    def reset_all(self, mask: np.ndarray | None = None) -> np.ndarray:
+        rows = slice(None) if mask is None else np.asarray(mask, dtype=bool)
+        self._limiter.command[rows] = 0.0  # from rest
+        return super().reset_all(mask)
+
+    def _observe(self) -> np.ndarray:
+        obs = super()._observe()
+        obs[:, COMMAND_SLICE] = self._limiter(self.command)
+        return obs
 
 
 def tracking_metrics(dataset: list[tuple], info: dict[str, list], dt: float,

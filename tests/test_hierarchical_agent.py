@@ -84,21 +84,29 @@ def locomotion(tmp_path_factory):
     return LocomotionPolicy.load(path)
 
 
-def test_hierarchical_agent_puts_its_command_into_the_locomotion_observation(locomotion):
-    env = Go1Navigation(NavigationEnvConfig(), n_envs=1, seed=0)
+@pytest.mark.parametrize("limited", [False, True])
+def test_hierarchical_agent_puts_its_command_into_the_locomotion_observation(locomotion, limited):
+    cfg = override(NavigationEnvConfig(), {"limit_command_rate": limited})
+    env = Go1Navigation(cfg, n_envs=1, seed=0)
     agent = build_protagonist(env, locomotion, "random", seed=0)
     agent.episode_start()
     state = env.reset()
-    seen = []
+    seen, actions = [], []
     original = locomotion.act
     locomotion.act = lambda obs: (seen.append(obs.copy()), original(obs))[1]
     try:
-        action = agent.draw_action(state)
+        for _ in range(env.k):  # one navigation decision, held for k control steps
+            actions.append(agent.draw_action(state))
     finally:
         locomotion.act = original
-    assert action.shape == (15,)
-    expected = command_from_action(action[NAV_ACTION], locomotion.env_config.commands)
-    assert seen[0][obs_slice("command")] == pytest.approx(expected)
+    assert actions[0].shape == (15,) and all(np.array_equal(a[NAV_ACTION], actions[0][NAV_ACTION])
+                                             for a in actions)
+    expected = command_from_action(actions[0][NAV_ACTION], locomotion.env_config.commands)
+    # from rest, at most (2, 2, 4) per second x 0.02 s per control step when limited
+    step = np.array([0.04, 0.04, 0.08])
+    for j, obs in enumerate(seen):
+        want = np.clip(expected, -(j + 1) * step, (j + 1) * step) if limited else expected
+        assert obs[obs_slice("command")] == pytest.approx(want)
     others = np.ones(57, dtype=bool)
     others[obs_slice("command")] = False
     assert np.allclose(seen[0][others], state[env.loco_slice][others])

@@ -57,3 +57,26 @@ def test_evaluator_refuses_missing_policy(tmp_path, capsys):
     code = evaluate_locomotion.main(["--policy", str(tmp_path / "none"), "--episodes", "2",
                                      "--output", str(tmp_path / "e.json")])
     assert code == 2 and "lacks policy.msh" in capsys.readouterr().err
+
+
+def test_the_navigation_profile_limits_the_commands_the_policy_sees():
+    """Commands drawn every 0.1 s; the observation's command moves towards the drawn one by at
+    most (0.04, 0.04, 0.08) per 0.02-s step, from rest."""
+    import dataclasses
+
+    from environments.locomotion import COMMAND_SLICE
+    from hiqarl.locomotion_evaluation import PROFILES, _RateLimitedCommands
+    cfg = PROFILES["navigation"]
+    assert cfg.command_interval_s == 0.1 and cfg.episodes == 100
+    loco = dataclasses.replace(LocomotionEnvConfig(), randomization=dataclasses.replace(
+        LocomotionEnvConfig().randomization, command_interval_s=0.1, push_velocity=0.0))
+    env = _RateLimitedCommands(loco, (2.0, 2.0, 4.0), n_envs=2, seed=0)
+    obs = env.reset_all()
+    step = np.array([0.04, 0.04, 0.08])
+    seen = [obs[:, COMMAND_SLICE]]
+    assert np.all(np.abs(seen[0]) <= step + 1e-12)
+    for _ in range(12):
+        obs, _, _, _ = env.step_all(np.zeros((2, 12)))
+        seen.append(obs[:, COMMAND_SLICE])
+        assert np.all(np.abs(seen[-1] - seen[-2]) <= step + 1e-12)
+    assert not np.array_equal(seen[-1], env.command)  # lagging behind draws every 5 steps

@@ -14,9 +14,16 @@ is read from the dataset that the Core passes, not from hidden state.
 """
 from __future__ import annotations
 
+from copy import deepcopy
+
 import numpy as np
 from mushroom_rl.core import Agent
 from mushroom_rl.policy import Policy
+
+
+LEARNING_ONLY = ("_critic_approximator", "_target_critic_approximator", "_replay_memory",
+                 "_optimizer", "_alpha_optim")
+"""What a MushroomRL SAC needs only to learn."""
 
 
 class _HeldActionPolicy(Policy):
@@ -82,6 +89,16 @@ class DecimatedAgent(Agent):
         self._held = None
         self._block = None
         self.inner.episode_start()
+
+    def acting_copy(self) -> "DecimatedAgent":
+        """A copy that acts as this agent does and cannot learn: the inner agent's critics,
+        optimisers and replay memory are left out (what an evaluation needs, a quarter of the
+        size)."""
+        copy = deepcopy(self)
+        for name in LEARNING_ONLY:
+            if hasattr(copy.inner, name):
+                setattr(copy.inner, name, None)
+        return copy
 
     # ------------------------------------------------------------------ learning
     def aggregate(self, dataset) -> list[tuple]:

@@ -92,8 +92,8 @@ def load_checkpoint(path: str | os.PathLike, restore_rng: bool = True
 
 
 def save_agent(path: str | os.PathLike, agent: Agent) -> None:
-    """An agent's policy and networks with their preprocessors, without its replay memory or
-    other state only training needs (a MushroomRL save without ``full_save``), atomically."""
+    """An agent as MushroomRL saves it without ``full_save`` (no replay memory's contents),
+    atomically."""
     blob = agent_to_bytes(agent, full_save=False)
     atomic_write(path, lambda tmp: Path(tmp).write_bytes(blob))
 

@@ -230,7 +230,7 @@ class AdversarialTrainer:
         if iteration >= cfg.iterations:
             # the trained agents, small and kept with the run (evaluations need no checkpoint)
             for role, agent in core.agents.items():
-                save_agent(self.run.path / f"{role}.msh", agent)
+                save_agent(self.run.path / f"{role}.msh", agent.acting_copy())
             self.run.mark_done(summary)
         return summary
 

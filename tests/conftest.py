@@ -1,6 +1,5 @@
 """Test set-up: the Go1 model comes from ../shared/menagerie when MENAGERIE_ROOT is not set."""
 import os
-from pathlib import Path
 
 import pytest
 import torch
@@ -16,3 +15,15 @@ if "MENAGERIE_ROOT" not in os.environ and _local.is_dir():
 def _one_torch_thread():
     torch.set_num_threads(1)
     yield
+
+
+@pytest.fixture(scope="session")
+def locomotion_dir(tmp_path_factory):
+    """A freshly initialised (untrained) PPO locomotion policy folder, for runs of tiny tests."""
+    from agents.locomotion_policy import export_policy
+    from agents.ppo import PPOConfig, build_ppo_agent
+    from environments.locomotion import Go1Locomotion
+    path = tmp_path_factory.mktemp("loco")
+    env = Go1Locomotion(n_envs=1)
+    export_policy(build_ppo_agent(env.info, PPOConfig()), env.cfg, path)
+    return str(path)

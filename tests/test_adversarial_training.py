@@ -5,22 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from agents.locomotion_policy import export_policy
-from agents.ppo import PPOConfig, build_ppo_agent
-from environments.locomotion import Go1Locomotion
 from environments.navigation import Go1Navigation
 from foundation.checkpoint import load_checkpoint
 from foundation.config import ConfigError, override
 from hiqarl.adversarial_training import METHODS, AdversarialTrainConfig, AdversarialTrainer
 from hiqarl.two_agent_core import TwoAgentCore
-
-
-@pytest.fixture(scope="module")
-def locomotion_dir(tmp_path_factory):
-    path = tmp_path_factory.mktemp("loco")
-    env = Go1Locomotion(n_envs=1)
-    export_policy(build_ppo_agent(env.info, PPOConfig()), env.cfg, path)
-    return str(path)
 
 
 def tiny(method, locomotion_dir, **extra):

@@ -3,7 +3,6 @@ numbers, a tiny training run, save/load, resume, finished runs, bad input."""
 import csv
 import json
 import shlex
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -3,20 +3,9 @@ checkpoint, acting as the checkpoint's agents do."""
 import numpy as np
 import pytest
 
-from agents.locomotion_policy import export_policy
-from agents.ppo import PPOConfig, build_ppo_agent
-from environments.locomotion import Go1Locomotion
 from foundation.checkpoint import load_checkpoint, load_saved_agent
 from foundation.config import override
 from hiqarl.adversarial_training import AdversarialTrainConfig, AdversarialTrainer
-
-
-@pytest.fixture(scope="module")
-def locomotion_dir(tmp_path_factory):
-    path = tmp_path_factory.mktemp("loco")
-    env = Go1Locomotion(n_envs=1)
-    export_policy(build_ppo_agent(env.info, PPOConfig()), env.cfg, path)
-    return str(path)
 
 
 @pytest.mark.parametrize("method", ["hiqarl", "rarl"])
@@ -35,8 +24,9 @@ def test_finished_runs_keep_both_agents_without_replay_memory(method, locomotion
         path = tmp_path / f"{role}.msh"
         assert path.stat().st_size < (tmp_path / "checkpoint.pkl").stat().st_size
         kept = load_saved_agent(tmp_path, role)
-        # the replay memory's transitions are not kept (MushroomRL saves them in full saves only)
-        assert kept.inner._replay_memory.size == 0
+        # acting only: no critics, optimisers or replay memory
+        assert kept.inner._critic_approximator is None and kept.inner._replay_memory is None
+        assert kept.inner._optimizer is None
         assert agents[role].inner._replay_memory.size > 0
         kept.deterministic = agents[role].deterministic = True
         state = np.random.default_rng(0).normal(size=agents[role].mdp_info.observation_space.shape[0] + (method == "hiqarl"))

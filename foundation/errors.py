@@ -19,3 +19,7 @@ class CheckpointError(HiqarlError, RuntimeError):
 
 class StoredRunsError(HiqarlError, ValueError):
     """A results folder that cannot be read as one experiment."""
+
+
+class RunLockedError(HiqarlError, RuntimeError):
+    """A run folder another process is writing."""

@@ -1,7 +1,9 @@
 """Run folders: the saved resolved config, git commit and package versions, log and ``done.json``."""
 from __future__ import annotations
 
+import contextlib
 import csv
+import fcntl
 import json
 import os
 import platform
@@ -13,7 +15,7 @@ from typing import Any
 
 from foundation.atomic_io import atomic_write, atomic_write_json
 from foundation.config import from_dict, to_dict
-from foundation.errors import CheckpointError, ConfigError
+from foundation.errors import CheckpointError, ConfigError, RunLockedError
 from foundation.paths import REPO_ROOT
 
 PACKAGES = ("hiqarl", "mushroom-rl", "mujoco", "mujoco-menagerie", "torch", "numpy", "scipy",
@@ -117,6 +119,37 @@ class RunFolder:
             raise ConfigError(f"{self.path} holds a run of another config "
                               f"({config_diff(old_d, new_d)}); use another run folder or the "
                               "same config")
+
+    @contextlib.contextmanager
+    def lock(self):
+        """Hold the run folder's writer lock (an advisory ``flock`` on ``.lock``, released when
+        the block ends or the process dies); a folder another process holds raises
+        :class:`RunLockedError` naming that process."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "unknown"
+                raise RunLockedError(f"{self.path} is being written by another process (pid "
+                                     f"{holder}); wait for it to end or stop it") from None
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+            yield self
+        finally:
+            os.close(fd)  # closing the descriptor releases the lock
+
+    @property
+    def locked(self) -> bool:
+        """Whether another process holds the writer lock now (a run still training)."""
+        if not (self.path / ".lock").exists():
+            return False
+        try:
+            with self.lock():
+                return False
+        except RunLockedError:
+            return True
 
     @property
     def finished(self) -> bool:

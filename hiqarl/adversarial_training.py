@@ -184,6 +184,11 @@ class AdversarialTrainer:
         simulate a kill in tests); resumes from the checkpoint, skips a finished run."""
         if self.finished:
             return self.run.summary()
+        with self.run.lock():  # one writer per run folder
+            return self._train(quiet, command, stop_after)
+
+    def _train(self, quiet: bool, command: list[str] | None, stop_after: int | None
+               ) -> dict[str, Any]:
         cfg = self.cfg
         torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)

@@ -115,6 +115,10 @@ class LocomotionTrainer:
     def train(self, quiet: bool = False, command: list[str] | None = None) -> dict[str, Any]:
         if self.finished:
             return self.run.summary()
+        with self.run.lock():  # one writer per run folder
+            return self._train(quiet, command)
+
+    def _train(self, quiet: bool, command: list[str] | None) -> dict[str, Any]:
         cfg = self.cfg
         torch.manual_seed(cfg.seed)
         np.random.seed(cfg.seed)

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import signal
 import subprocess
 import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -32,24 +34,59 @@ def plan(methods: list[str], seeds: list[int], config: str, overrides: list[str]
             if experiment:
                 command += ["--experiment", experiment]
             tasks.append({"method": method, "seed": seed, "command": command + list(overrides),
-                          "run_dir": str(trainer.run.path), "finished": trainer.finished})
+                          "run_dir": str(trainer.run.path), "finished": trainer.finished,
+                          "running": not trainer.finished and trainer.run.locked})
     return tasks
 
 
 def run_local(tasks: list[dict], jobs: int, log_dir: Path) -> int:
+    """Run the tasks, ``jobs`` at a time; returns 0 if every task succeeded, else 1 after naming
+    each failed one (a task killed by a signal fails too). SIGTERM or SIGINT to the sweep stops
+    the running tasks and starts no other."""
+    if jobs < 1:
+        raise ConfigError(f"--jobs {jobs} must be >= 1")
     log_dir.mkdir(parents=True, exist_ok=True)
+    running: set[subprocess.Popen] = set()
+    lock = threading.Lock()
+    stopping = threading.Event()
 
-    def one(task: dict) -> int:
+    def one(task: dict) -> int | None:
+        if stopping.is_set():
+            return None  # not started
         log = log_dir / f"{task['method']}-seed-{task['seed']}.log"
         with open(log, "a") as fh:
-            code = subprocess.run(task["command"], cwd=REPO_ROOT, stdout=fh, stderr=subprocess.STDOUT).returncode
+            with lock:
+                child = subprocess.Popen(task["command"], cwd=REPO_ROOT, stdout=fh,
+                                         stderr=subprocess.STDOUT)
+                running.add(child)
+            code = child.wait()
+            with lock:
+                running.discard(child)
         print(f"{task['method']} seed {task['seed']}: {'done' if code == 0 else f'FAILED ({code})'}"
               f" (log: {log})", flush=True)
         return code
 
-    with ThreadPoolExecutor(max(1, jobs)) as pool:
-        codes = list(pool.map(one, tasks))
-    return max(codes, default=0)
+    def stop(signum, frame):
+        stopping.set()
+        with lock:
+            for child in running:
+                child.terminate()
+
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        with ThreadPoolExecutor(jobs) as pool:
+            codes = list(pool.map(one, tasks))
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    failed = [f"{t['method']} seed {t['seed']} ({code})" for t, code in zip(tasks, codes)
+              if code is not None and code != 0]
+    skipped = [f"{t['method']} seed {t['seed']}" for t, code in zip(tasks, codes) if code is None]
+    if failed:
+        print(f"{len(failed)} of {len(tasks)} tasks failed: {', '.join(failed)}", flush=True)
+    if skipped:
+        print(f"stopped by a signal; not started: {', '.join(skipped)}", flush=True)
+    return 1 if failed or skipped or stopping.is_set() else 0
 
 
 SLURM_NAME_OF = {"name": "job_name", "timeout_min": "time", "mem_gb": "mem",

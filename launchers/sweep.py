@@ -23,7 +23,7 @@ from pathlib import Path
 
 from foundation.atomic_io import atomic_write_json, atomic_write_text
 from foundation.config import parse_seed
-from foundation.errors import HiqarlError
+from foundation.errors import ConfigError, HiqarlError
 from foundation.paths import RUNS_DIR
 from hiqarl.methods import METHODS
 from hiqarl.sweep import plan, run_local, sbatch_script, slurm_parameters, submit
@@ -53,6 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("overrides", nargs="*", help="config overrides key=value")
     args = parser.parse_args(argv)
     try:
+        if args.jobs < 1:
+            raise ConfigError(f"--jobs {args.jobs} must be >= 1")
         seeds = [parse_seed(s) for s in args.seeds]
         tasks = plan(args.methods, seeds, args.config, args.overrides, args.experiment,
                      args.runs_dir)
@@ -61,8 +63,13 @@ def main(argv: list[str] | None = None) -> int:
     except HiqarlError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    todo = [t for t in tasks if not t["finished"]]
-    print(f"{len(tasks)} tasks, {len(tasks) - len(todo)} finished, {len(todo)} to run")
+    for t in tasks:
+        if t["running"]:
+            print(f"{t['method']} seed {t['seed']}: still running (its run folder is locked); "
+                  "not started again")
+    todo = [t for t in tasks if not t["finished"] and not t["running"]]
+    print(f"{len(tasks)} tasks, {sum(t['finished'] for t in tasks)} finished, "
+          f"{sum(t['running'] for t in tasks)} running, {len(todo)} to run")
     if not todo:
         return 0
     if args.backend == "local":

@@ -42,7 +42,11 @@ def main(argv: list[str] | None = None) -> int:
     if trainer.finished:
         print(f"{trainer.run.path} is finished; nothing to do")
     command = ["python", "launchers/train.py"] + (argv if argv is not None else sys.argv[1:])
-    summary = trainer.train(quiet=args.quiet, command=command)
+    try:
+        summary = trainer.train(quiet=args.quiet, command=command)
+    except HiqarlError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     print(f"{trainer.run.path}: {summary}")
     return 0
 

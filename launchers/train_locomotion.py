@@ -14,8 +14,8 @@ import shutil
 import sys
 from pathlib import Path
 
-from foundation.checkpoint import CheckpointError
 from foundation.config import ConfigError, override, parse_overrides
+from foundation.errors import HiqarlError
 from foundation.paths import REPO_ROOT
 from hiqarl.locomotion_training import PRESETS, LocomotionTrainConfig, LocomotionTrainer, preset
 
@@ -48,13 +48,17 @@ def main(argv: list[str] | None = None) -> int:
         cfg = resolve_config(args)
         run_dir = args.run_dir or REPO_ROOT / "results" / "runs" / "locomotion" / "ppo" / f"seed-{args.seed}"
         trainer = LocomotionTrainer(cfg, run_dir, extend=args.extend)
-    except (ConfigError, CheckpointError) as err:
+    except HiqarlError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     command = ["python", "launchers/train_locomotion.py"] + (argv if argv is not None else sys.argv[1:])
     if trainer.finished:
         print(f"{run_dir} is finished; nothing to do")
-    summary = trainer.train(quiet=args.quiet, command=command)
+    try:
+        summary = trainer.train(quiet=args.quiet, command=command)
+    except HiqarlError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     print(f"done: {summary}")
     if args.export:
         shutil.copytree(run_dir / "policy", args.export, dirs_exist_ok=True)

@@ -78,7 +78,7 @@ def test_sweep_skips_finished_runs_and_refuses_bad_slurm_options(tmp_path, capsy
             "--runs-dir", str(tmp_path)]
     assert sweep.main(base) == 0
     out = capsys.readouterr().out
-    assert "2 tasks, 1 finished, 1 to run" in out and "#SBATCH --array=0-0%1" in out
+    assert "2 tasks, 1 finished, 0 running, 1 to run" in out and "#SBATCH --array=0-0%1" in out
     assert "  0)  # rarl seed 1\n" in out and "  1)" not in out
     (tmp_path / "quick" / "slurm" / "sweep.sbatch").unlink()
     for option, message in [("gpus_per_nod=1", "'gpus_per_nod' is not a submitit SLURM parameter"),

@@ -1,0 +1,98 @@
+"""Runs that cannot be spoiled: one writer per run folder, sweeps that report failed tasks and
+stop their children."""
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from foundation.errors import RunLockedError
+from foundation.paths import REPO_ROOT
+from foundation.run_folder import RunFolder
+from hiqarl.sweep import run_local
+
+HOLD = textwrap.dedent("""
+    import sys, time
+    from foundation.run_folder import RunFolder
+    with RunFolder(sys.argv[1], {}, []).lock():
+        print("holding", flush=True)
+        time.sleep(60)
+""")
+
+
+def hold_lock(folder):
+    child = subprocess.Popen([sys.executable, "-c", HOLD, str(folder)], cwd=REPO_ROOT,
+                             stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "holding"
+    return child
+
+
+def test_a_second_writer_is_refused_until_the_first_dies(tmp_path):
+    child = hold_lock(tmp_path)
+    try:
+        run = RunFolder(tmp_path, {}, [])
+        assert run.locked
+        with pytest.raises(RunLockedError, match=f"pid {child.pid}"):
+            with run.lock():
+                pass
+    finally:
+        child.kill()
+        child.wait()
+    assert not run.locked  # the lock died with its process
+    with run.lock():
+        assert (tmp_path / ".lock").read_text().strip() != str(child.pid)
+
+
+def test_train_launcher_refuses_a_locked_run_folder_in_one_line(tmp_path, capsys):
+    from launchers import train
+    folder = tmp_path / "quick" / "rarl" / "seed-0"
+    child = hold_lock(folder)
+    try:
+        assert train.main(["--method", "rarl", "--runs-dir", str(tmp_path), "--quiet"]) == 2
+    finally:
+        child.kill()
+        child.wait()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "being written by another process" in err[0]
+    assert not (folder / "config.json").exists()  # nothing written
+
+
+def test_a_sweep_with_a_killed_task_fails_and_names_it(tmp_path, capsys):
+    tasks = [{"method": "ok", "seed": 0, "command": [sys.executable, "-c", "pass"]},
+             {"method": "killed", "seed": 1, "command": [
+                 sys.executable, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGKILL)"]},
+             {"method": "failed", "seed": 2, "command": [sys.executable, "-c", "raise SystemExit(3)"]}]
+    assert run_local(tasks, 2, tmp_path) == 1
+    out = capsys.readouterr().out
+    assert "2 of 3 tasks failed: killed seed 1 (-9), failed seed 2 (3)" in out
+    assert run_local(tasks[:1], 1, tmp_path) == 0
+
+
+def test_sigterm_to_a_sweep_stops_its_children(tmp_path):
+    marker = tmp_path / "child.pid"
+    script = textwrap.dedent(f"""
+        import sys
+        from pathlib import Path
+        from hiqarl.sweep import run_local
+        child = ("import os, time; from pathlib import Path; "
+                 "Path({str(marker)!r}).write_text(str(os.getpid())); time.sleep(60)")
+        tasks = [{{"method": "sleep", "seed": i, "command": [sys.executable, "-c", child]}}
+                 for i in range(3)]
+        sys.exit(run_local(tasks, 1, Path({str(tmp_path)!r})))
+    """)
+    sweep = subprocess.Popen([sys.executable, "-c", script], cwd=REPO_ROOT,
+                             stdout=subprocess.PIPE, text=True)
+    for _ in range(200):
+        if marker.exists() and marker.read_text():
+            break
+        time.sleep(0.05)
+    pid = int(marker.read_text())
+    sweep.terminate()
+    out, _ = sweep.communicate(timeout=30)
+    assert sweep.returncode == 1 and "FAILED" in out
+    assert "sleep seed 0: FAILED (-15)" in out  # the running one was stopped
+    assert "not started: sleep seed 1, sleep seed 2" in out
+    with pytest.raises(ProcessLookupError):
+        import os
+        os.kill(pid, 0)

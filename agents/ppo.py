@@ -7,6 +7,7 @@ records the losses of each fit for the training log.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import torch
@@ -67,7 +68,10 @@ class PPOConfig:
         require(0 < self.eps_ppo < 1, f"eps_ppo={self.eps_ppo} must be in (0, 1)")
         require(0 <= self.lam <= 1, f"lam={self.lam} must be in [0, 1]")
         require(self.target_kl > 0, f"target_kl={self.target_kl} must be > 0")
-        require(self.actor_lr > 0 and self.critic_lr > 0, "learning rates must be > 0")
+        for name in ("actor_lr", "critic_lr"):
+            value = getattr(self, name)
+            require(math.isfinite(value) and value > 0,
+                    f"{name}={value} must be a finite positive learning rate")
         require(self.init_std > 0, f"init_std={self.init_std} must be > 0")
 
 

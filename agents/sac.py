@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import torch
@@ -46,6 +47,10 @@ class SACConfig:
                 "initial_replay_size must be in [1, max_replay_size]")
         require(0 < self.tau <= 1, f"tau={self.tau} must be in (0, 1]")
         require(self.log_std_min < self.log_std_max, "log_std_min must be < log_std_max")
+        for name in ("actor_lr", "critic_lr", "lr_alpha"):
+            value = getattr(self, name)
+            require(math.isfinite(value) and value > 0,
+                    f"{name}={value} must be a finite positive learning rate")
 
 
 class SAC(MushroomSAC):

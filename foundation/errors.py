@@ -23,3 +23,7 @@ class StoredRunsError(HiqarlError, ValueError):
 
 class RunLockedError(HiqarlError, RuntimeError):
     """A run folder another process is writing."""
+
+
+class DivergenceError(HiqarlError, RuntimeError):
+    """A training whose losses, parameters or observations stopped being finite numbers."""

@@ -31,6 +31,7 @@ from environments.navigation_config import NavigationEnvConfig
 from foundation.checkpoint import (CheckpointError, load_checkpoint, rng_state, save_agent,
                                    save_checkpoint, set_rng_state)
 from foundation.config import ConfigError, override, parse_overrides, require, to_dict
+from foundation.errors import DivergenceError
 from foundation.paths import repo_path, run_dir
 from foundation.run_folder import RunFolder, write_run_metadata
 from hiqarl.methods import METHODS
@@ -215,12 +216,23 @@ class AdversarialTrainer:
         done_now = 0
         while iteration < cfg.iterations and (stop_after is None or done_now < stop_after):
             start = time.perf_counter()
-            records, spdl_info = self._iteration(core, curriculum)
+            try:
+                records, spdl_info = self._iteration(core, curriculum)
+            except (ValueError, RuntimeError) as err:  # e.g. torch refusing a NaN distribution
+                bad = non_finite_policy(core)
+                if bad is None and "invalid values" not in str(err):
+                    raise
+                what = (f"a parameter of the {bad}'s policy" if bad else
+                        "a policy's output (torch: " + str(err).splitlines()[0][:80] + ")")
+                raise DivergenceError(f"{self.run.path} diverged during iteration "
+                                      f"{iteration + 1}: {what} is not finite; lower the "
+                                      "learning rates or check the inputs") from err
             iteration += 1
             done_now += 1
             env_steps += sum(r.length for r in records)
             wall += time.perf_counter() - start
             row = self._log_row(iteration, env_steps, wall, records, spdl_info, core, curriculum)
+            check_finite(self.run.path, iteration, row, core)  # before anything is written
             self.run.append_log(row)
             bar.update(1)
             bar.set_postfix(success=f"{row['success_rate']:.2f}",
@@ -328,6 +340,39 @@ def sac_diagnostics(sac, states: np.ndarray, batch: int = 256) -> dict[str, floa
             "entropy": float(-log_prob_now.mean()), "alpha": temperature}
 
 
+FINITE_COLUMNS = ("protagonist_return", "adversary_return", "protagonist_critic_loss",
+                  "protagonist_actor_loss", "adversary_critic_loss", "adversary_actor_loss",
+                  "adversary_entropy", "protagonist_beta", "adversary_alpha")
+"""Log columns that must be finite numbers where they are logged."""
+
+
+def check_finite(run: Path, iteration: int, row: dict[str, Any], core: TwoAgentCore) -> None:
+    """Stop a diverged run: a logged loss, return, entropy or temperature, a policy parameter or
+    the last observation that is NaN or infinite raises DivergenceError naming the run, the
+    iteration and the quantity (the run is never marked done)."""
+    def fail(quantity: str) -> None:
+        raise DivergenceError(f"{run} diverged at iteration {iteration}: {quantity} is not "
+                              "finite; lower the learning rates or check the inputs")
+    for column in FINITE_COLUMNS:
+        value = row.get(column)
+        if isinstance(value, float) and not math.isfinite(value):
+            fail(f"{column} = {value}")
+    bad = non_finite_policy(core)  # the critics show in their logged losses
+    if bad is not None:
+        fail(f"a parameter of the {bad}'s policy")
+    if not np.all(np.isfinite(core._state)):
+        fail("the observation")
+
+
+def non_finite_policy(core: TwoAgentCore) -> str | None:
+    """The agent ('protagonist' or 'adversary') whose policy has a NaN or infinite parameter."""
+    for role, agent in core.agents.items():
+        weights = getattr(getattr(agent.inner, "policy", None), "get_weights", None)
+        if callable(weights) and not np.all(np.isfinite(weights())):
+            return role
+    return None
+
+
 def check_method(method: str) -> str:
     if method not in METHODS:
         raise ConfigError(f"unknown method {method!r}; allowed: {list(METHODS)}")
@@ -340,5 +385,10 @@ def trainer_for(method: str, seed: int, config: str, overrides: list[str],
     in ``<runs_dir>/<experiment or config>/<method>/seed-<seed>/``; bad input raises
     ConfigError or CheckpointError before anything is written."""
     check_method(method)
-    cfg = override(preset(config), {**parse_overrides(overrides), "method": method, "seed": seed})
+    given = parse_overrides(overrides)
+    for key, flag in (("method", "--method"), ("seed", "--seed")):
+        if key in given:
+            raise ConfigError(f"override {key}={given[key]} is not allowed: give the {key} with "
+                              f"{flag}")
+    cfg = override(preset(config), {**given, "method": method, "seed": seed})
     return AdversarialTrainer(cfg, run_dir(runs_dir, experiment or config, method, seed))

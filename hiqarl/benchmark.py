@@ -27,7 +27,7 @@ from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
 from foundation.config import require, to_dict
-from foundation.errors import CheckpointError
+from foundation.errors import CheckpointError, StoredRunsError
 from foundation.paths import PRETRAINED_DIR, shown_path
 from hiqarl.two_agent_core import TwoAgentCore
 
@@ -119,6 +119,10 @@ def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,
     settings (all with ``force``), ``jobs`` runs at a time in separate processes; yields one
     line per run."""
     settings = benchmark_settings(cfg, adversary_path)
+    runs = [run for method in methods for run in (group / method).glob("seed-*")]
+    if not runs:
+        raise StoredRunsError(f"{group} holds no run folders of {list(methods)}: is the "
+                              "experiment's name right?")
     todo = []
     for method in methods:
         for run in sorted((group / method).glob("seed-*")):

@@ -51,9 +51,13 @@ def main(argv: list[str] | None = None) -> int:
     except HiqarlError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    for line in evaluate_experiment(args.runs_dir / args.experiment, args.methods, cfg,
-                                    args.adversary, args.force, args.jobs):
-        print(line)
+    try:
+        for line in evaluate_experiment(args.runs_dir / args.experiment, args.methods, cfg,
+                                        args.adversary, args.force, args.jobs):
+            print(line)
+    except HiqarlError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -96,3 +96,49 @@ def test_sigterm_to_a_sweep_stops_its_children(tmp_path):
     with pytest.raises(ProcessLookupError):
         import os
         os.kill(pid, 0)
+
+
+def test_a_diverging_run_stops_naming_the_iteration_and_is_not_marked_done(
+        locomotion_dir, tmp_path, capsys):
+    from launchers import train
+    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8, "hidden": "(16,)"}
+    overrides = [f"locomotion_policy={locomotion_dir}", "iterations=3", "env.episode_s=0.4",
+                 "schedule.temperatures_per_iteration=2", "schedule.fit_every=1"] + [
+        f"{a}.{k}={v}" for a in ("protagonist", "adversary") for k, v in small.items()] + [
+        f"{a}.{lr}=1e30" for a in ("protagonist", "adversary")
+        for lr in ("actor_lr", "critic_lr")]
+    assert train.main(["--method", "rarl", "--runs-dir", str(tmp_path), "--quiet",
+                       *overrides]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "diverged during iteration 2" in err[0] and "not finite" in err[0]
+    assert not (tmp_path / "quick" / "rarl" / "seed-0" / "done.json").exists()
+
+
+@pytest.mark.parametrize("value", ["inf", "nan", "0", "-1e-3"])
+def test_learning_rates_must_be_finite_and_positive(value, tmp_path, capsys):
+    from launchers import train
+    assert train.main(["--method", "rarl", "--runs-dir", str(tmp_path),
+                       f"protagonist.critic_lr={value}"]) == 2
+    err = capsys.readouterr().err
+    assert "critic_lr" in err and not any(tmp_path.iterdir())
+
+
+def test_method_and_seed_overrides_are_refused_not_ignored(tmp_path, capsys):
+    from launchers import train
+    for override in ("seed=-3", "method=rarl"):
+        assert train.main(["--method", "hiqarl", "--runs-dir", str(tmp_path), override]) == 2
+        assert f"override {override} is not allowed" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def test_evaluating_a_misspelled_or_empty_experiment_fails(tmp_path, capsys):
+    from launchers import evaluate
+    assert evaluate.main(["--experiment", "quikc", "--runs-dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds no run folders" in err[0]
+
+
+def test_sweep_refuses_zero_jobs(tmp_path, capsys):
+    from launchers import sweep
+    assert sweep.main(["--jobs", "0", "--runs-dir", str(tmp_path)]) == 2
+    assert "--jobs 0 must be >= 1" in capsys.readouterr().err

@@ -136,6 +136,8 @@ class RunFolder:
                                      f"{holder}); wait for it to end or stop it") from None
             os.ftruncate(fd, 0)
             os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+            for stale in self.path.glob(".*.tmp"):  # of a writer killed mid-write
+                stale.unlink()
             yield self
         finally:
             os.close(fd)  # closing the descriptor releases the lock
@@ -156,25 +158,51 @@ class RunFolder:
         return self.done.exists()
 
     def summary(self) -> dict[str, Any]:
-        return json.loads(self.done.read_text())
+        try:
+            summary = json.loads(self.done.read_text())
+        except (ValueError, UnicodeDecodeError) as err:
+            raise CheckpointError(f"{self.done} is corrupt ({err}); delete it to resume the run "
+                                  "from its checkpoint") from None
+        if not isinstance(summary, dict):
+            raise CheckpointError(f"{self.done} is not a run summary; delete it to resume the "
+                                  "run from its checkpoint")
+        return summary
 
     def mark_done(self, summary: dict[str, Any]) -> None:
         atomic_write_json(self.done, summary)
 
     def append_log(self, row: dict[str, Any]) -> None:
+        """Append one row, flushed to disk before the checkpoint that follows it."""
         new = not self.log.exists()
         with open(self.log, "a", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=self.log_fields, extrasaction="ignore")
             if new:
                 writer.writeheader()
             writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+            fh.flush()
+            os.fsync(fh.fileno())
 
     def truncate_log(self, iteration: int) -> None:
-        """Drop log rows newer than ``iteration`` (the checkpoint being resumed redoes them)."""
-        if not self.log.exists():
+        """Keep the log rows up to ``iteration`` (the checkpoint being resumed redoes the later
+        ones; a row cut short by a kill is dropped). The rows kept must be iterations 1 to
+        ``iteration``, one each: a log that lacks some is refused as a damaged run folder."""
+        rows = []
+        if self.log.exists():
+            with open(self.log, newline="") as fh:
+                for r in csv.DictReader(fh):
+                    complete = None not in r and None not in r.values() and \
+                        r["iteration"].isdigit()
+                    if complete and int(r["iteration"]) <= iteration:
+                        rows.append(r)
+        found = [int(r["iteration"]) for r in rows]
+        if found != list(range(1, iteration + 1)):
+            shown = (f"{found[0]}-{found[-1]} ({len(found)} rows)" if found else "none")
+            raise CheckpointError(
+                f"{self.log} holds iterations {shown} but the checkpoint is at iteration "
+                f"{iteration}: the run folder is damaged; restore its log or start the run in a "
+                "new folder")
+        if not self.log.exists() and iteration == 0:
             return
-        with open(self.log, newline="") as fh:
-            rows = [r for r in csv.DictReader(fh) if int(r["iteration"]) <= iteration]
 
         def write(tmp: str) -> None:
             with open(tmp, "w", newline="") as fh:

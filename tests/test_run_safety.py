@@ -142,3 +142,46 @@ def test_sweep_refuses_zero_jobs(tmp_path, capsys):
     from launchers import sweep
     assert sweep.main(["--jobs", "0", "--runs-dir", str(tmp_path)]) == 2
     assert "--jobs 0 must be >= 1" in capsys.readouterr().err
+
+
+def test_a_resume_refuses_a_log_that_lacks_rows_and_drops_a_half_written_one(tmp_path):
+    from foundation.errors import CheckpointError
+    fields = ["iteration", "a", "b"]
+    run = RunFolder(tmp_path, {}, fields)
+    for i in (1, 2, 3):
+        run.append_log({"iteration": i, "a": 0.5, "b": "x"})
+    with open(run.log, "a") as fh:
+        fh.write("1")  # a kill in the middle of row 4: "1" would read as iteration 1
+    run.truncate_log(2)
+    assert [line.split(",")[0] for line in run.log.read_text().splitlines()] == \
+        ["iteration", "1", "2"]
+    with pytest.raises(CheckpointError, match="holds iterations 1-2 .* at iteration 3"):
+        run.truncate_log(3)
+    run.log.write_text("iteration,a,b\n")  # cut to its header
+    with pytest.raises(CheckpointError, match="holds iterations none"):
+        run.truncate_log(2)
+    run.log.unlink()
+    with pytest.raises(CheckpointError, match="damaged"):
+        run.truncate_log(1)
+
+
+def test_garbage_in_done_json_is_a_clear_error(tmp_path):
+    from foundation.errors import CheckpointError
+    run = RunFolder(tmp_path, {}, [])
+    run.done.write_text("{not json")
+    with pytest.raises(CheckpointError, match="done.json is corrupt"):
+        run.summary()
+
+
+def test_atomic_files_keep_the_usual_mode_and_stale_temporaries_go(tmp_path):
+    import os
+    import stat
+    from foundation.atomic_io import atomic_write_text
+    atomic_write_text(tmp_path / "log.csv", "x\n")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE((tmp_path / "log.csv").stat().st_mode) == 0o666 & ~mask
+    stale = tmp_path / ".checkpoint.pkl.abc123.tmp"
+    stale.write_bytes(b"half a checkpoint")
+    with RunFolder(tmp_path, {}, []).lock():
+        assert not stale.exists()

@@ -14,12 +14,13 @@ import mujoco
 import numpy as np
 
 from foundation.config import require
+from foundation.errors import HiqarlError
 
 FEET = ("FR", "FL", "RR", "RL")
 """Menagerie foot geom/site names, in the order of the actuator groups."""
 
 
-class Go1ModelNotFound(RuntimeError):
+class Go1ModelNotFound(HiqarlError, RuntimeError):
     """The Menagerie Go1 could not be found locally nor downloaded."""
 
 

@@ -90,7 +90,9 @@ class NavigationEnvConfig:
             math.isfinite(r) and r > 0 for r in self.command_rate_limit),
             f"command_rate_limit={self.command_rate_limit} must be three positive numbers")
         require(self.obstacle_speed >= 0, f"obstacle_speed={self.obstacle_speed} must be >= 0")
-        require(self.reach_radius > 0 and self.episode_s > 0, "reach_radius and episode_s > 0")
+        require(self.reach_radius > 0, f"reach_radius={self.reach_radius} must be > 0")
+        require(self.episode_s * self.nav_hz >= 1 - 1e-9, f"episode_s={self.episode_s} must "
+                f"hold at least one navigation step ({1 / self.nav_hz:g} s)")
         layout = LAYOUTS[self.layout]
         require(self.n_static == -1 or 0 <= self.n_static <= layout.max_static,
                 f"layout {self.layout!r} can place 0..{layout.max_static} static obstacles, "

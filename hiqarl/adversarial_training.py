@@ -114,6 +114,7 @@ class AdversarialTrainConfig:
         require(self.iterations >= 1, f"iterations={self.iterations} must be >= 1")
         require(self.seed >= 0, f"seed={self.seed} must be a non-negative integer")
         require(self.checkpoint_every >= 1, "checkpoint_every must be >= 1")
+        require(self.torch_threads >= 1, f"torch_threads={self.torch_threads} must be >= 1")
 
     @property
     def locomotion_path(self) -> Path:

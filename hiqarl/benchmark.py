@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -29,6 +28,7 @@ from foundation.checkpoint import load_saved_agent
 from foundation.config import require, to_dict
 from foundation.errors import CheckpointError, StoredRunsError
 from foundation.paths import PRETRAINED_DIR, shown_path
+from hiqarl.stored_runs import read_benchmark
 from hiqarl.two_agent_core import TwoAgentCore
 
 BENCHMARK_ADVERSARY = PRETRAINED_DIR / "benchmark_adversary"
@@ -129,8 +129,8 @@ def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,
             out = run / "benchmark.json"
             if not (run / "done.json").exists():
                 yield f"{run}: not finished, skipped"
-            elif out.exists() and not force and \
-                    json.loads(out.read_text()).get("settings") == settings:
+            elif out.exists() and not force and (read_benchmark(run) or {}).get(
+                    "settings") == settings:
                 yield f"{run}: already evaluated"
             else:
                 todo.append((run, method))

@@ -60,7 +60,13 @@ def read_log(run: Path) -> list[dict[str, float]]:
 
 def read_benchmark(run: Path) -> dict[str, Any] | None:
     path = run / "benchmark.json"
-    return json.loads(path.read_text()) if path.exists() else None
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except (ValueError, UnicodeDecodeError) as err:
+        raise StoredRunsError(f"{path} is corrupt ({err}); evaluate the run again with "
+                              "launchers/evaluate.py --force") from None
 
 
 def _number(text: str) -> float:

@@ -47,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     except HiqarlError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # a read-only or full disk, a folder that vanished
+        print(f"error: cannot write the run folder {trainer.run.path}: {err}", file=sys.stderr)
+        return 2
     print(f"{trainer.run.path}: {summary}")
     return 0
 

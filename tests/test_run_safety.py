@@ -185,3 +185,39 @@ def test_atomic_files_keep_the_usual_mode_and_stale_temporaries_go(tmp_path):
     stale.write_bytes(b"half a checkpoint")
     with RunFolder(tmp_path, {}, []).lock():
         assert not stale.exists()
+
+
+@pytest.mark.parametrize("override, words", [("torch_threads=0", "torch_threads=0 must be >= 1"),
+                                             ("env.episode_s=0.01", "at least one navigation")])
+def test_bad_values_inside_the_config_are_one_line_errors(override, words, tmp_path, capsys):
+    from launchers import train
+    assert train.main(["--method", "rarl", "--runs-dir", str(tmp_path), override]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0] and not any(tmp_path.iterdir())
+
+
+def test_errors_raised_inside_training_are_one_line(locomotion_dir, tmp_path, capsys, monkeypatch):
+    from launchers import train
+    base = ["--method", "rarl", "--runs-dir", str(tmp_path), "--quiet",
+            f"locomotion_policy={locomotion_dir}", "iterations=1", "env.episode_s=0.4"]
+    monkeypatch.setenv("MENAGERIE_ROOT", str(tmp_path / "nowhere"))
+    monkeypatch.setattr("mujoco_menagerie.get", lambda *a, **k: (_ for _ in ()).throw(
+        OSError("no internet")), raising=False)
+    assert train.main(base) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot load the Menagerie 'unitree_go1' model" in err[0]
+    monkeypatch.undo()
+    run = tmp_path / "quick" / "rarl" / "seed-0"
+    run.mkdir(parents=True, exist_ok=True)
+    (run / "checkpoint.pkl").write_bytes(b"not a checkpoint")
+    assert train.main(base) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "checkpoint.pkl is corrupt" in err[0]
+
+
+def test_a_corrupt_benchmark_json_names_its_file(tmp_path):
+    from foundation.errors import StoredRunsError
+    from hiqarl.stored_runs import read_benchmark
+    (tmp_path / "benchmark.json").write_text('{"episodes": [')
+    with pytest.raises(StoredRunsError, match="benchmark.json is corrupt"):
+        read_benchmark(tmp_path)

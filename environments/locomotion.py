@@ -202,6 +202,39 @@ class Go1Locomotion(Environment):
         self._after_reset(idx)
         return self._observe()
 
+    # ------------------------------------------------------------------ exact resume
+    _PHYSICS = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")
+    """The MuJoCo state a step starts from (sensors and forces are its outputs)."""
+    _TASK = ("command", "last_action", "prev_joint_vel", "air_time", "last_contact",
+             "command_age", "_next_push", "env_steps", "_torque", "_joint_pos", "_joint_vel",
+             "_height", "_gravity", "_lin_vel", "_ang_vel", "_contact", "_self_contact")
+    """Episode bookkeeping and what the last step read from the physics (:meth:`_read`)."""
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything the next steps depend on: every environment's physics state (with its
+        randomised friction and masses), what its last step read, the in-flight episodes'
+        bookkeeping and the generator, so that a run resumed from a checkpoint steps on exactly
+        as the uninterrupted one."""
+        state = {name: np.array(self.batch.bind(name)) for name in self._PHYSICS}
+        state.update({name: np.array(getattr(self, name)) for name in self._TASK})
+        state["friction"] = None if self._friction is None else np.array(self._friction)
+        state["mass"] = None if self._mass is None else np.array(self._mass)
+        state["rng"] = self._rng.bit_generator.state
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        for name in self._PHYSICS:
+            self.batch.bind(name)[:] = state[name]
+        for name in self._TASK:
+            value = state[name]
+            setattr(self, name, value.item() if value.ndim == 0 else value.copy())
+        if self._friction is not None:
+            self._friction[:] = state["friction"]
+        if self._mass is not None:
+            self._mass[:] = state["mass"]
+            self.batch.set_const(np.arange(self.n_envs))
+        self._rng.bit_generator.state = state["rng"]
+
     def set_commands(self, command: np.ndarray, mask: np.ndarray | None = None) -> None:
         """Set (vx, vy, wz) commands; ones outside the trained range are refused."""
         command = np.atleast_2d(np.asarray(command, dtype=np.float64))

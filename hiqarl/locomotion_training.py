@@ -23,6 +23,7 @@ from agents.ppo import PPOConfig, build_ppo_agent
 from environments.locomotion import REWARD_TERM_NAMES, Go1Locomotion
 from environments.locomotion_config import LocomotionEnvConfig
 from foundation.checkpoint import load_checkpoint, save_checkpoint
+from foundation.errors import CheckpointError
 from foundation.config import ConfigError, require, to_dict
 from foundation.run_folder import RunFolder, write_run_metadata
 from hiqarl.vector_core import VectorCore
@@ -124,18 +125,26 @@ class LocomotionTrainer:
         np.random.seed(cfg.seed)
         env = Go1Locomotion(cfg.env, n_envs=cfg.n_envs, seed=cfg.seed,
                             n_threads=cfg.physics_threads or None)
+        resumed = None
         if self.ckpt_path.exists():
             agents, state = load_checkpoint(self.ckpt_path)
             agent = agents["ppo"]
-            env._rng.bit_generator.state = state["env_rng"]
+            if "env" not in state:
+                raise CheckpointError(f"{self.ckpt_path} holds no environment state (a checkpoint "
+                                      "of an older hiqarl): it cannot be resumed exactly; start "
+                                      "the run in a new folder")
             iteration, env_steps, wall = state["iteration"], state["env_steps"], state["wall_s"]
             self.run.truncate_log(iteration)
+            resumed = state
         else:
             write_run_metadata(self.run_dir, to_dict(cfg), command)
             agent = build_ppo_agent(env.info, cfg.ppo)
             iteration, env_steps, wall = 0, 0, 0.0
             self.run.truncate_log(0)
         core = VectorCore(agent, env)
+        if resumed is not None:  # the in-flight episodes go on where they were
+            env.load_state_dict(resumed["env"])
+            core.load_state_dict(resumed["core"])
         fit_threads = cfg.fit_threads or torch.get_num_threads()
         last_ckpt = time.monotonic()
         bar = tqdm(total=cfg.n_iterations, initial=iteration, disable=quiet, dynamic_ncols=True,
@@ -157,19 +166,19 @@ class LocomotionTrainer:
             bar.set_postfix(ret=f"{row['mean_return']:.2f}", fall=f"{row['fall_rate']:.2f}",
                             len=f"{row['mean_episode_length']:.0f}")
             if time.monotonic() - last_ckpt > 60 * cfg.checkpoint_minutes:
-                self._checkpoint(agent, env, iteration, env_steps, wall)
+                self._checkpoint(agent, env, core, iteration, env_steps, wall)
                 last_ckpt = time.monotonic()
         bar.close()
-        self._checkpoint(agent, env, iteration, env_steps, wall)
+        self._checkpoint(agent, env, core, iteration, env_steps, wall)
         export_policy(agent, cfg.env, self.run_dir / "policy", train_log=self.log_path)
         summary = {"iterations": iteration, "env_steps": env_steps, "train_wall_s": wall}
         self.run.mark_done(summary)
         return summary
 
-    def _checkpoint(self, agent, env, iteration, env_steps, wall) -> None:
+    def _checkpoint(self, agent, env, core, iteration, env_steps, wall) -> None:
         save_checkpoint(self.ckpt_path, {"ppo": agent}, {
             "iteration": iteration, "env_steps": env_steps, "wall_s": wall,
-            "env_rng": env._rng.bit_generator.state})
+            "env": env.state_dict(), "core": core.state_dict()})
         export_policy(agent, self.cfg.env, self.run_dir / "policy", train_log=self.log_path)
 
     # ------------------------------------------------------------------ log

@@ -184,6 +184,17 @@ class VectorCore(Core):
             self._states[mask] = fresh
             self._ep_steps[mask] = 0
 
+    def state_dict(self) -> dict[str, Any]:
+        """The in-flight episodes' states, step counts and returns (exact resume)."""
+        return {"states": None if self._states is None else self._states.copy(),
+                "ep_steps": self._ep_steps.copy(), "ep_return": self._ep_return.copy(),
+                "episode_stats": list(self.episode_stats)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self._states = None if state["states"] is None else state["states"].copy()
+        self._ep_steps, self._ep_return = state["ep_steps"].copy(), state["ep_return"].copy()
+        self.episode_stats = list(state["episode_stats"])
+
     def pop_episode_stats(self) -> list[dict[str, Any]]:
         out, self.episode_stats = self.episode_stats, []
         return out

@@ -198,6 +198,15 @@ def test_resume_after_kill_and_finished_run_not_redone(tmp_path, monkeypatch):
     rows = read_log(tmp_path / "log.csv")
     assert [int(r["iteration"]) for r in rows] == [1, 2, 3, 4, 5, 6]
     assert (tmp_path / "policy" / "policy.msh").exists()
+    # bit for bit the uninterrupted run: in-flight episodes resume where they were
+    LocomotionTrainer(cfg, tmp_path / "straight").train(quiet=True)
+    straight = read_log(tmp_path / "straight" / "log.csv")
+    timing = ("wall_s", "steps_per_s")
+    assert [{k: v for k, v in r.items() if k not in timing} for r in rows] == \
+        [{k: v for k, v in r.items() if k not in timing} for r in straight]
+    a = LocomotionPolicy.load(tmp_path / "policy").policy._gaussian
+    b = LocomotionPolicy.load(tmp_path / "straight" / "policy").policy._gaussian
+    assert np.array_equal(a.get_weights(), b.get_weights())
     mtime = (tmp_path / "log.csv").stat().st_mtime_ns
     assert LocomotionTrainer(cfg, tmp_path).train(quiet=True) == summary
     assert (tmp_path / "log.csv").stat().st_mtime_ns == mtime

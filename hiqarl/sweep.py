@@ -8,6 +8,7 @@ checkpoint).
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import signal
 import subprocess
@@ -16,6 +17,7 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from foundation.atomic_io import atomic_write_json
 from foundation.config import ConfigError, parse_overrides
 from foundation.paths import REPO_ROOT
 from hiqarl.adversarial_training import trainer_for
@@ -192,4 +194,31 @@ def submit(folder: Path, params: dict, commands: list[list[str]]) -> str:
             raise ConfigError(f"SLURM option {key}={value!r} refused by submitit: "
                               f"{reason}") from None
     jobs = executor.map_array(run_command, commands)
-    return f"submitted array job {jobs[0].job_id.split('_')[0]} with {len(jobs)} tasks"
+    return f"submitted array job {jobs[0].job_id.split('_')[0]} with {len(jobs)} tasks", \
+        [job.job_id for job in jobs]
+
+
+def record_submission(folder: Path, job_ids: list[str], run_dirs: list[str]) -> None:
+    """Add the submitted tasks (SLURM job id and run folder) to ``folder/submitted.json``."""
+    path = folder / "submitted.json"
+    known = json.loads(path.read_text()) if path.exists() else []
+    atomic_write_json(path, known + [{"job_id": j, "run_dir": r}
+                                     for j, r in zip(job_ids, run_dirs)])
+
+
+def queued_run_dirs(folder: Path) -> set[str]:
+    """Run folders of tasks submitted from ``folder`` that SLURM still holds (pending or
+    running, by ``squeue``): a resubmitted sweep must not queue them again. Without
+    ``squeue`` (not on a cluster), none."""
+    path = folder / "submitted.json"
+    if not path.exists():
+        return set()
+    submitted = json.loads(path.read_text())
+    arrays = sorted({entry["job_id"].split("_")[0] for entry in submitted})
+    try:
+        out = subprocess.run(["squeue", "-h", "-r", "-o", "%i %T", "-j", ",".join(arrays)],
+                             capture_output=True, text=True, timeout=60).stdout
+    except (OSError, subprocess.TimeoutExpired):
+        return set()
+    alive = {line.split()[0] for line in out.splitlines() if line.strip()}
+    return {entry["run_dir"] for entry in submitted if entry["job_id"] in alive}

@@ -26,7 +26,8 @@ from foundation.config import parse_seed
 from foundation.errors import ConfigError, HiqarlError
 from foundation.paths import RUNS_DIR
 from hiqarl.methods import METHODS
-from hiqarl.sweep import plan, run_local, sbatch_script, slurm_parameters, submit
+from hiqarl.sweep import (plan, queued_run_dirs, record_submission, run_local, sbatch_script,
+                          slurm_parameters, submit)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -63,10 +64,12 @@ def main(argv: list[str] | None = None) -> int:
     except HiqarlError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    queued = queued_run_dirs(group / "slurm")
     for t in tasks:
+        t["running"] = t["running"] or t["run_dir"] in queued
         if t["running"]:
-            print(f"{t['method']} seed {t['seed']}: still running (its run folder is locked); "
-                  "not started again")
+            print(f"{t['method']} seed {t['seed']}: still queued or running (a SLURM job of "
+                  "this sweep, or its run folder's lock); not started again")
     todo = [t for t in tasks if not t["finished"] and not t["running"]]
     print(f"{len(tasks)} tasks, {sum(t['finished'] for t in tasks)} finished, "
           f"{sum(t['running'] for t in tasks)} running, {len(todo)} to run")
@@ -87,10 +90,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"(dry run: wrote {group / 'slurm' / 'sweep.sbatch'}, submitted nothing)")
         return 0
     try:
-        print(submit(group / "slurm", params, [t["command"] for t in todo]))
+        message, job_ids = submit(group / "slurm", params, [t["command"] for t in todo])
     except (HiqarlError, RuntimeError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    record_submission(group / "slurm", job_ids, [t["run_dir"] for t in todo])
+    print(message)
     return 0
 
 

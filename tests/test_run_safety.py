@@ -221,3 +221,25 @@ def test_a_corrupt_benchmark_json_names_its_file(tmp_path):
     (tmp_path / "benchmark.json").write_text('{"episodes": [')
     with pytest.raises(StoredRunsError, match="benchmark.json is corrupt"):
         read_benchmark(tmp_path)
+
+
+def test_a_resubmitted_sweep_skips_tasks_slurm_still_holds(tmp_path, monkeypatch, capsys):
+    """A fake squeue: task 1 of array 77 pending, task 0 gone (finished or failed)."""
+    from launchers import sweep
+    from hiqarl.sweep import record_submission
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    squeue = bin_dir / "squeue"
+    squeue.write_text("#!/bin/sh\necho '77_1 PENDING'\n")
+    squeue.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}:{__import__('os').environ['PATH']}")
+    runs = tmp_path / "runs"
+    folder = runs / "quick" / "slurm"
+    folder.mkdir(parents=True)
+    record_submission(folder, ["77_0", "77_1"], [str(runs / "quick" / "rarl" / f"seed-{s}")
+                                                 for s in (0, 1)])
+    assert sweep.main(["--backend", "slurm", "--dry-run", "--methods", "rarl", "--seeds", "0",
+                       "1", "--runs-dir", str(runs)]) == 0
+    out = capsys.readouterr().out
+    assert "rarl seed 1: still queued or running" in out
+    assert "2 tasks, 0 finished, 1 running, 1 to run" in out and "#SBATCH --array=0-0%1" in out

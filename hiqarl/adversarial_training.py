@@ -392,4 +392,9 @@ def trainer_for(method: str, seed: int, config: str, overrides: list[str],
             raise ConfigError(f"override {key}={given[key]} is not allowed: give the {key} with "
                               f"{flag}")
     cfg = override(preset(config), {**given, "method": method, "seed": seed})
+    for name in ("policy.msh", "env_config.json"):
+        if not (cfg.locomotion_path / name).is_file():
+            raise ConfigError(f"locomotion_policy={cfg.locomotion_policy}: {cfg.locomotion_path} "
+                              f"holds no {name} (a folder written by launchers/train_locomotion.py "
+                              "--export)")
     return AdversarialTrainer(cfg, run_dir(runs_dir, experiment or config, method, seed))

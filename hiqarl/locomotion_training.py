@@ -23,7 +23,7 @@ from agents.ppo import PPOConfig, build_ppo_agent
 from environments.locomotion import REWARD_TERM_NAMES, Go1Locomotion
 from environments.locomotion_config import LocomotionEnvConfig
 from foundation.checkpoint import load_checkpoint, save_checkpoint
-from foundation.errors import CheckpointError
+from foundation.errors import CheckpointError, DivergenceError
 from foundation.config import ConfigError, require, to_dict
 from foundation.run_folder import RunFolder, write_run_metadata
 from hiqarl.vector_core import VectorCore
@@ -70,6 +70,9 @@ class LocomotionTrainConfig:
     def n_iterations(self) -> int:
         return math.ceil(self.total_env_steps / self.batch_size)
 
+
+FINITE_COLUMNS = ("mean_step_reward", "actor_loss", "kl", "entropy", "policy_std", "value_mean")
+"""Log columns that must stay finite numbers (a diverged PPO run stops)."""
 
 PRESETS: dict[str, LocomotionTrainConfig] = {
     # Minutes on 2 cores: checks the whole pipeline, does not learn to walk.
@@ -161,6 +164,11 @@ class LocomotionTrainer:
             dt = time.perf_counter() - t0
             wall += dt
             row = self._log_row(iteration, env_steps, wall, dt, env, agent, core, dataset, info)
+            bad = [k for k in FINITE_COLUMNS if k in row and not math.isfinite(row[k])]
+            if bad or not np.all(np.isfinite(agent.policy.get_weights())):
+                quantity = f"{bad[0]} = {row[bad[0]]}" if bad else "a policy parameter"
+                raise DivergenceError(f"{self.run_dir} diverged at iteration {iteration}: "
+                                      f"{quantity} is not finite; lower the learning rates")
             self.run.append_log(row)
             bar.update(1)
             bar.set_postfix(ret=f"{row['mean_return']:.2f}", fall=f"{row['fall_rate']:.2f}",

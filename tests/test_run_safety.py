@@ -243,3 +243,26 @@ def test_a_resubmitted_sweep_skips_tasks_slurm_still_holds(tmp_path, monkeypatch
     out = capsys.readouterr().out
     assert "rarl seed 1: still queued or running" in out
     assert "2 tasks, 0 finished, 1 running, 1 to run" in out and "#SBATCH --array=0-0%1" in out
+
+
+def test_a_sweep_checks_the_locomotion_policy_before_any_task(tmp_path, capsys):
+    from launchers import sweep
+    assert sweep.main(["--methods", "rarl", "--seeds", "0", "--runs-dir", str(tmp_path),
+                       f"locomotion_policy={tmp_path / 'none'}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds no policy.msh" in err[0] and not any(tmp_path.iterdir())
+
+
+def test_a_diverging_locomotion_run_stops(tmp_path, monkeypatch):
+    from foundation.errors import DivergenceError
+    from hiqarl.locomotion_training import LocomotionTrainer, preset
+    from foundation.config import override
+    cfg = override(preset("quick"), {"total_env_steps": 16 * 32 * 2})
+    trainer = LocomotionTrainer(cfg, tmp_path)
+    original = trainer._log_row
+    monkeypatch.setattr(trainer, "_log_row", lambda *a: {**original(*a), "actor_loss": float("nan")})
+    with pytest.raises(DivergenceError, match="diverged at iteration 1: actor_loss = nan"):
+        trainer.train(quiet=True)
+    log = tmp_path / "log.csv"
+    assert not (tmp_path / "done.json").exists()
+    assert not log.exists() or len(log.read_text().splitlines()) <= 1  # no row of iteration 1

@@ -43,13 +43,14 @@ class HierarchicalNavigationAgent(DecimatedAgent):
         self.commands = locomotion.env_config.commands
         self.command = np.zeros(3)
         self._command_slot = loco_obs_slice("command")
-        self.command_rate_limit = None if command_rate_limit is None else tuple(command_rate_limit)
-        """Rates of the command limiter (vx, vy m/s^2, wz rad/s^2), or None: no limiter."""
-        self._limiter = (None if command_rate_limit is None else CommandRateLimiter(
-            command_rate_limit, locomotion.env_config.sim.control_dt))
+        if command_rate_limit is not None:  # (vx, vy m/s^2, wz rad/s^2)
+            self._limiter = CommandRateLimiter(command_rate_limit,
+                                               locomotion.env_config.sim.control_dt)
         self._add_save_attr(locomotion="mushroom", loco_slice="pickle", commands="pickle",
-                            command="numpy", _command_slot="pickle",
-                            command_rate_limit="pickle", _limiter="pickle")
+                            command="numpy", _command_slot="pickle", _limiter="pickle")
+
+    _limiter: CommandRateLimiter | None = None
+    """The command rate limiter; None: commands pass unchanged (as in agents saved before it)."""
 
     @property
     def action_slot(self) -> slice:
@@ -61,13 +62,13 @@ class HierarchicalNavigationAgent(DecimatedAgent):
 
     def episode_start(self) -> None:
         super().episode_start()
-        if getattr(self, "_limiter", None) is not None:
+        if self._limiter is not None:
             self._limiter.reset()
 
     def draw_action(self, state: np.ndarray) -> np.ndarray:
         nav_action = self.decide(state)
         self.command = command_from_action(nav_action, self.commands)
-        if getattr(self, "_limiter", None) is not None:
+        if self._limiter is not None:
             self.command = self._limiter(self.command)
         loco_obs = np.array(state[self.loco_slice], dtype=np.float64)
         loco_obs[self._command_slot] = self.command

@@ -140,7 +140,7 @@ class TwoAgentCore(Core):
         self._terms += step.reward_terms
         self._episode_steps += 1
         self._flags["reached"] |= bool(step.reached)
-        if not self._flags["collided"] and (step.hit_obstacle or step.hit_wall):
+        if not self._flags["collided"] and step.collided:
             self._flags["collided"] = True
             self._flags["collided_with"] = step.collision_kind
         if self._trajectory is not None:

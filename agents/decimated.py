@@ -14,11 +14,11 @@ is read from the dataset that the Core passes, not from hidden state.
 """
 from __future__ import annotations
 
-from copy import deepcopy
-
 import numpy as np
 from mushroom_rl.core import Agent
 from mushroom_rl.policy import Policy
+
+from foundation.checkpoint import copy_without
 
 
 LEARNING_ONLY = ("_critic_approximator", "_target_critic_approximator", "_replay_memory",
@@ -93,11 +93,11 @@ class DecimatedAgent(Agent):
     def acting_copy(self) -> "DecimatedAgent":
         """A copy that acts as this agent does and cannot learn: the inner agent's critics,
         optimisers and replay memory are left out (what an evaluation needs, a quarter of the
-        size)."""
-        copy = deepcopy(self)
-        for name in LEARNING_ONLY:
-            if hasattr(copy.inner, name):
-                setattr(copy.inner, name, None)
+        size), and never copied on the way."""
+        inner = self.inner
+        copy = copy_without(self, ("inner",))
+        copy.inner = (inner.acting_copy() if hasattr(inner, "acting_copy")  # FastSAC
+                      else copy_without(inner, LEARNING_ONLY))
         return copy
 
     # ------------------------------------------------------------------ learning

@@ -39,7 +39,8 @@ import torch.nn as nn
 from mushroom_rl.core import Agent
 from mushroom_rl.policy import Policy
 
-from agents.sac import SACConfig
+from agents.sac_config import SACConfig
+from foundation.checkpoint import copy_without
 from agents.temperature_slot import temperature_of
 
 _HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
@@ -223,6 +224,15 @@ class _FastSACPolicy(Policy):
     def reset(self):
         pass
 
+    def get_weights(self) -> np.ndarray:
+        """The actor's parameters, flat (as MushroomRL policies give theirs)."""
+        return torch.cat([p.detach().flatten() for p in self._agent.actor.parameters()]).numpy()
+
+
+LEARNING_ONLY = ("critic", "target_critic", "actor_optim", "critic_optim", "alpha_optim",
+                 "replay", "_compiled")
+"""What FastSAC needs only to learn (left out of :meth:`FastSAC.acting_copy`)."""
+
 
 class FastSAC(Agent):
     """See the module docstring; a MushroomRL ``Agent`` (``draw_action``, ``fit``, save/load)."""
@@ -265,12 +275,18 @@ class FastSAC(Agent):
     @property
     def replay_data(self) -> dict:
         """The filled part of the replay memory (what a full save stores)."""
+        if self.replay is None:
+            return None
         return {"arrays": {k: v[:self.replay_size].copy() for k, v in self.replay.items()},
                 "size": self.replay_size, "idx": self._replay_idx}
 
     @replay_data.setter
     def replay_data(self, data: dict | None) -> None:
-        """Loading: a fresh memory, filled with the saved part (None: saved without it)."""
+        """Loading: a fresh memory, filled with the saved part (None: saved without it; an
+        acting copy, saved without critics, gets none)."""
+        if data is None and getattr(self, "critic", None) is None:
+            self.replay, self.replay_size, self._replay_idx = None, 0, 0
+            return
         self._allocate_replay()
         if data is not None:
             for k, v in data["arrays"].items():
@@ -281,17 +297,49 @@ class FastSAC(Agent):
         self.policy = _FastSACPolicy(self)
         # the optimisers were saved apart from the networks: point them (and their Adam
         # state) at the loaded parameters, or a loaded agent could not take a step
-        for optim, params in ((self.actor_optim, self.actor.parameters()),
-                              (self.critic_optim, self.critic.parameters()),
-                              (self.alpha_optim, [self.log_alpha])):
-            _rebind(optim, list(params))
+        for optim, net in ((self.actor_optim, self.actor), (self.critic_optim, self.critic),
+                           (self.alpha_optim, None)):
+            if optim is not None:  # an acting copy has no optimisers
+                _rebind(optim, list(net.parameters()) if net is not None else [self.log_alpha])
         self.compile = getattr(self, "compile", False)  # saves made before the option existed
         self.__dict__.pop("_compiled", None)
         self._set_precision()
 
     def _set_precision(self) -> None:
         for net in (self.actor, self.critic, self.target_critic):
-            net.set_bf16(self.bf16)
+            if net is not None:
+                net.set_bf16(self.bf16)
+
+    def acting_copy(self) -> "FastSAC":
+        """A copy that acts as this agent does and cannot learn: no critics, optimisers or
+        replay memory (none of them is copied on the way)."""
+        copy = copy_without(self, LEARNING_ONLY)
+        copy.__dict__.pop("_compiled", None)
+        copy.policy = _FastSACPolicy(copy)
+        return copy
+
+    def diagnostics(self, states: np.ndarray, batch: int = 256) -> dict[str, float]:
+        """Of the current policy: its entropy, -E[log pi(a|s)] over actions drawn at ``states``,
+        and its temperature (the learned one, or the mean of ``states``' temperatures); the
+        critics' and the actor's losses on a replay batch. Empty without a memory of 2 or more
+        samples or without states. Draws from numpy's and torch's global generators."""
+        if self.replay is None or self.replay_size < 2 or len(states) == 0:
+            return {}
+        idx = np.random.randint(self.replay_size, size=min(batch, self.replay_size))
+        s, a, r, ss, ab = (torch.as_tensor(self.replay[k][idx]) for k in ("s", "a", "r", "ss", "ab"))
+        now = torch.as_tensor(np.asarray(states), dtype=torch.float32)
+        with torch.no_grad():
+            a_next, logp_next = self._act(ss)
+            q_next = self._q(self.target_critic, ss, a_next).min(dim=0).values
+            target = r + self.mdp_info.gamma * (q_next - self._alpha(ss) * logp_next) * (1 - ab)
+            critic = float((self._q(self.critic, s, a) - target).pow(2).mean())
+            action, logp = self._act(s)
+            actor = float((self._alpha(s) * logp
+                           - self._q(self.critic, s, action).min(dim=0).values).mean())
+            _, logp_now = self._act(now)
+            temperature = float(self._alpha(now).mean())
+        return {"critic_loss": critic, "actor_loss": actor, "entropy": float(-logp_now.mean()),
+                "alpha": temperature}
 
     def _allocate_replay(self) -> None:
         n, (obs_dim, act_dim) = self.cfg.max_replay_size, self._dims

@@ -11,7 +11,8 @@ from agents.decimated import DecimatedAgent
 from agents.hierarchical import HierarchicalNavigationAgent
 from agents.locomotion_policy import LocomotionPolicy
 from agents.random_obstacle import RandomObstacleAgent
-from agents.sac import SACConfig, build_sac
+from agents.learners import build_sac
+from agents.sac_config import SACConfig
 from agents.scripted_navigator import ScriptedNavigator
 from agents.temperature_slot import observation_index
 from agents.uniform_random import StillAgent, UniformRandomAgent

@@ -1,8 +1,6 @@
-"""SAC for the navigation and adversary policies: MushroomRL's ``SAC`` with Table 2 settings."""
+"""MushroomRL's SAC for the navigation and adversary policies, with Table 2 settings (the
+``stock`` learner of :class:`agents.sac_config.SACConfig`)."""
 from __future__ import annotations
-
-import dataclasses
-import math
 
 import numpy as np
 import torch
@@ -11,46 +9,7 @@ from mushroom_rl.algorithms.actor_critic import SAC as MushroomSAC
 
 from agents.networks import MLP
 from agents.temperature_slot import temperature_of
-from foundation.config import require
-
-
-@dataclasses.dataclass(frozen=True)
-class SACConfig:
-    """SAC hyper-parameters; Table 2 values where the paper gives them."""
-
-    batch_size: int = 256
-    """Table 2 'batch'."""
-    max_replay_size: int = 1_000_000
-    """Table 2 'max replay buffer'."""
-    warmup_transitions: int = 3000
-    """Table 2 'warmup transitions': the actor is trained once this many are stored."""
-    initial_replay_size: int = 1000
-    """Transitions stored before the critic starts fitting (not in the paper)."""
-    tau: float = 0.005
-    """Table 2 Polyak coefficient."""
-    lr_alpha: float = 3e-4
-    """Table 2 'learning rate entropy' (the temperature is learned: Table 2 'learned entropy')."""
-    actor_lr: float = 3e-4
-    """Table 2 'learning rate policy'."""
-    critic_lr: float = 3e-4
-    """Table 2 'learning rate critic'."""
-    log_std_min: float = -20.0
-    """Table 2 policy log-std bounds."""
-    log_std_max: float = 2.0
-    """Table 2 policy log-std bounds."""
-    hidden: tuple[int, ...] = (256, 256)
-    """Hidden layers of actor and critics (not in the paper)."""
-
-    def validate(self) -> None:
-        require(self.batch_size >= 1, f"batch_size={self.batch_size} must be >= 1")
-        require(1 <= self.initial_replay_size <= self.max_replay_size,
-                "initial_replay_size must be in [1, max_replay_size]")
-        require(0 < self.tau <= 1, f"tau={self.tau} must be in (0, 1]")
-        require(self.log_std_min < self.log_std_max, "log_std_min must be < log_std_max")
-        for name in ("actor_lr", "critic_lr", "lr_alpha"):
-            value = getattr(self, name)
-            require(math.isfinite(value) and value > 0,
-                    f"{name}={value} must be a finite positive learning rate")
+from agents.sac_config import SACConfig
 
 
 class SAC(MushroomSAC):
@@ -59,6 +18,32 @@ class SAC(MushroomSAC):
     def store(self, dataset) -> None:
         """Add transitions to the replay memory without a gradient step (an episode's tail)."""
         self._replay_memory.add(dataset)
+
+    @property
+    def replay_size(self) -> int:
+        """Transitions in the replay memory."""
+        return self._replay_memory.size
+
+    def diagnostics(self, states: np.ndarray, batch: int = 256) -> dict[str, float]:
+        """Of the current policy: its entropy, -E[log pi(a|s)] over actions drawn at ``states``,
+        and its temperature; the critics' and the actor's losses on a replay batch. Empty
+        without a memory of 2 or more samples or without states. Draws from numpy's and
+        torch's global generators."""
+        memory = self._replay_memory
+        if memory is None or memory.size < 2 or len(states) == 0:
+            return {}
+        with torch.no_grad():
+            s, a, r, ss, ab, _ = memory.get(min(batch, memory.size))
+            target = r + self.mdp_info.gamma * self._next_q(ss, ab)
+            q = np.stack([self._critic_approximator.predict(s, a, idx=i) for i in range(2)])
+            action, log_prob = self.policy.compute_action_and_log_prob_t(s)
+            actor = float(self._loss(s, action, log_prob))
+            _, log_prob_now = self.policy.compute_action_and_log_prob_t(states)
+        return {"critic_loss": float(np.mean((q - target[None]) ** 2)), "actor_loss": actor,
+                "entropy": float(-log_prob_now.mean()), "alpha": self._temperature(states)}
+
+    def _temperature(self, states: np.ndarray) -> float:
+        return float(self._log_alpha.detach().exp())
 
 
 class TemperatureSAC(SAC):
@@ -82,8 +67,11 @@ class TemperatureSAC(SAC):
     def _update_alpha(self, log_prob):
         pass  # the temperature comes with the samples
 
+    def _temperature(self, states: np.ndarray) -> float:
+        return float(np.mean(temperature_of(np.asarray(states))))
 
-def build_sac(mdp_info, cfg: SACConfig, per_sample_temperature: bool = False) -> SAC:
+
+def build_stock_sac(mdp_info, cfg: SACConfig, per_sample_temperature: bool = False) -> SAC:
     """MushroomRL SAC for ``mdp_info`` (its gamma is the per-decision discount); with
     ``per_sample_temperature`` a :class:`TemperatureSAC` (alpha read from the observation's temperature slot)."""
     cfg.validate()

@@ -1,6 +1,8 @@
 """Single-file, atomic checkpoints of a MushroomRL agent plus the trainer's own state."""
 from __future__ import annotations
 
+import copy
+
 import contextlib
 import functools
 import io
@@ -115,3 +117,14 @@ def load_saved_agent(folder: str | os.PathLike, role: str) -> Agent:
         return load_checkpoint(path / "checkpoint.pkl", restore_rng=False)[0][role]
     raise CheckpointError(f"{folder} holds neither agent.msh, {role}.msh nor a run's "
                           "checkpoint.pkl")
+
+
+def copy_without(obj: Any, names: tuple[str, ...]) -> Any:
+    """A deep copy of ``obj`` whose attributes ``names`` are None; they are never copied (a
+    replay memory of a million rows costs nothing here)."""
+    held = {n: obj.__dict__[n] for n in names if n in obj.__dict__}
+    obj.__dict__.update(dict.fromkeys(held))
+    try:
+        return copy.deepcopy(obj)
+    finally:
+        obj.__dict__.update(held)

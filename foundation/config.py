@@ -75,8 +75,12 @@ def _coerce(value: Any, typ: Any, key: str) -> Any:
 
 
 def from_dict(cls: type[T], data: Mapping[str, Any], prefix: str = "") -> T:
-    """Build ``cls`` from a (possibly nested) dict; unknown keys raise :class:`ConfigError`."""
+    """Build ``cls`` from a stored (possibly nested) dict; unknown keys raise
+    :class:`ConfigError`. A missing key takes the value the class's ``STORED_WITHOUT`` names
+    for it (what runs stored before the field existed used), else the field's default."""
     types = _field_types(cls)
+    # a field added after runs were stored: a stored config without it ran with this value
+    data = {**getattr(cls, "STORED_WITHOUT", {}), **data}
     unknown = sorted(set(data) - set(types))
     if unknown:
         raise ConfigError(

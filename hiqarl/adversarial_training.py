@@ -23,8 +23,7 @@ from tqdm import tqdm
 
 from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_adversary, build_protagonist
-from agents.sac import SACConfig, TemperatureSAC
-from agents.temperature_slot import temperature_of
+from agents.sac_config import SACConfig
 from environments.navigation import Go1Navigation
 from environments.navigation_step import NavigationStep
 from environments.navigation_config import NavigationEnvConfig
@@ -316,29 +315,18 @@ class AdversarialTrainer:
 
 
 def sac_diagnostics(sac, states: np.ndarray, batch: int = 256) -> dict[str, float]:
-    """Of the current policy: its entropy, estimated as -E[log pi(a|s)] over actions sampled at
-    ``states`` (the decisions of the current iteration, with their temperatures), and its
-    temperature (the learned one; for the per-sample-temperature SAC the mean temperature of
-    ``states``); the critic's and actor's losses on a replay batch. Empty for agents that do not
-    learn. The random streams of training are left as they were."""
-    memory = getattr(sac, "_replay_memory", None)
-    if memory is None or memory.size < 2 or len(states) == 0:
+    """The learner's ``diagnostics`` at ``states`` (the decisions of the current iteration,
+    with their temperatures): the current policy's entropy and temperature, the critics' and
+    actor's losses on a replay batch; empty for agents that do not learn. The random streams of
+    training are left as they were."""
+    diagnostics = getattr(sac, "diagnostics", None)
+    if diagnostics is None:
         return {}
     saved = rng_state()
     try:
-        with torch.no_grad():
-            s, a, r, ss, ab, _ = memory.get(min(batch, memory.size))
-            target = r + sac.mdp_info.gamma * sac._next_q(ss, ab)
-            q = np.stack([sac._critic_approximator.predict(s, a, idx=i) for i in range(2)])
-            action, log_prob = sac.policy.compute_action_and_log_prob_t(s)
-            actor = float(sac._loss(s, action, log_prob))
-            _, log_prob_now = sac.policy.compute_action_and_log_prob_t(states)
+        return diagnostics(np.asarray(states), batch)
     finally:
         set_rng_state(saved)
-    temperature = (float(np.mean(temperature_of(states))) if isinstance(sac, TemperatureSAC)
-                   else float(sac._log_alpha.detach().exp()))
-    return {"critic_loss": float(np.mean((q - target[None]) ** 2)), "actor_loss": actor,
-            "entropy": float(-log_prob_now.mean()), "alpha": temperature}
 
 
 FINITE_COLUMNS = ("protagonist_return", "adversary_return", "protagonist_critic_loss",

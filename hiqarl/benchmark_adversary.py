@@ -21,7 +21,7 @@ from tqdm import tqdm
 
 from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_adversary, build_protagonist
-from agents.sac import SACConfig
+from agents.sac_config import SACConfig
 from environments.navigation import Go1Navigation
 from foundation.atomic_io import atomic_write, atomic_write_json
 from foundation.checkpoint import save_agent

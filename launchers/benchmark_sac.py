@@ -21,7 +21,8 @@ from mushroom_rl.core import MDPInfo
 from mushroom_rl.utils.spaces import Box
 
 from agents.fast_sac import FastSAC
-from agents.sac import SACConfig, build_sac
+from agents.sac import build_stock_sac
+from agents.sac_config import SACConfig
 
 
 def transitions(n: int, obs: int, act: int, rng: np.random.Generator) -> list[tuple]:
@@ -49,7 +50,7 @@ def main() -> None:
     cfg = SACConfig(initial_replay_size=1000, warmup_transitions=1000, hidden=(256, 256))
     rng = np.random.default_rng(0)
     fill = transitions(5000, obs, act, rng)
-    agents = {"stock": build_sac(info, cfg), "fast": FastSAC(info, cfg),
+    agents = {"stock": build_stock_sac(info, cfg), "fast": FastSAC(info, cfg),
               "fast+bf16": FastSAC(info, cfg, bf16=True),
               "fast+compile": FastSAC(info, cfg, compile=True),
               "fast+bf16+compile": FastSAC(info, cfg, bf16=True, compile=True)}

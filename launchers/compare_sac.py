@@ -21,7 +21,8 @@ from mushroom_rl.core import Core
 from mushroom_rl.utils.dataset import compute_J
 
 from agents.fast_sac import FastSAC
-from agents.sac import SACConfig, build_sac
+from agents.sac import build_stock_sac
+from agents.sac_config import SACConfig
 from environments.gymnasium_env import GymnasiumEnv
 from foundation.atomic_io import atomic_write_json
 
@@ -34,7 +35,7 @@ def run(kind: str, seed: int, steps: int, eval_every: int) -> list[float]:
     mdp = GymnasiumEnv("Pendulum-v1", horizon=200)
     mdp.seed(seed)
     cfg = SACConfig(initial_replay_size=500, warmup_transitions=500, hidden=(256, 256))
-    agent = build_sac(mdp.info, cfg) if kind == "stock" else FastSAC(
+    agent = build_stock_sac(mdp.info, cfg) if kind == "stock" else FastSAC(
         mdp.info, cfg, bf16="bf16" in kind, compile="compile" in kind)
     core = Core(agent, mdp)
     curve = []

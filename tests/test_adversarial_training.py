@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+import torch
 
 from environments.navigation import Go1Navigation
 from foundation.checkpoint import load_checkpoint
@@ -14,7 +15,7 @@ from hiqarl.two_agent_core import TwoAgentCore
 
 def tiny(method, locomotion_dir, **extra):
     small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8,
-             "hidden": "(16,)"}
+             "hidden": "(16,)", "compile": "false"}
     overrides = {"method": method, "locomotion_policy": locomotion_dir, "iterations": 3,
                  "env.episode_s": 0.4, "schedule.temperatures_per_iteration": 2,
                  "schedule.fit_every": 1, "spdl.buffer_size": 4, "spdl.xi": -1e6}
@@ -55,10 +56,9 @@ def test_each_method_runs_a_tiny_iteration(method, locomotion_dir, tmp_path, mon
                                                        "collision", "stall")]
     assert sum(terms) == pytest.approx(float(rows[0]["protagonist_return"]), rel=1e-4, abs=1e-6)
     agents, state = load_checkpoint(tmp_path / "checkpoint.pkl", restore_rng=False)
-    adversary_memory = getattr(agents["adversary"].inner, "_replay_memory", None)
     if METHODS[method].adversary_learns:
-        assert adversary_memory.size == 2 * 4  # 2 episodes x 4 navigation steps
-    assert agents["protagonist"].inner._replay_memory.size == 2 * 4
+        assert agents["adversary"].inner.replay_size == 2 * 4  # 2 episodes x 4 navigation steps
+    assert agents["protagonist"].inner.replay_size == 2 * 4
     if method == "hiqarl":
         assert float(rows[0]["temperature_mean"]) > 0 and rows[0]["spdl_shape"] != ""
         assert rows[0]["adversary_alpha"] != "" and rows[0]["adversary_entropy"] != ""
@@ -79,9 +79,26 @@ def test_alternation_who_fits_when(locomotion_dir, tmp_path, monkeypatch):
     assert calls == [("adversary",), ("adversary",), ("protagonist",), ("protagonist",)]
 
 
-def test_killed_and_resumed_run_ends_like_an_uninterrupted_one(locomotion_dir, tmp_path,
-                                                                monkeypatch):
-    cfg = tiny("hiqarl", locomotion_dir)
+def learner_weights(sac) -> dict[str, np.ndarray]:
+    """Every network's parameters of a SAC learner (FastSAC or MushroomRL's), flat."""
+    if hasattr(sac, "critic"):  # FastSAC
+        nets = {"actor": sac.actor, "critic": sac.critic, "target": sac.target_critic}
+        out = {k: torch.cat([p.detach().flatten() for p in n.parameters()]).numpy()
+               for k, n in nets.items()}
+        return {**out, "log_alpha": sac.log_alpha.detach().numpy()}
+    return {"actor": sac.policy.get_weights(),
+            "critic": np.concatenate([m.get_weights() for m in sac._critic_approximator.model]),
+            "target": np.concatenate([m.get_weights()
+                                      for m in sac._target_critic_approximator.model]),
+            "log_alpha": sac._log_alpha.detach().numpy()}
+
+
+@pytest.mark.parametrize("learner, compiled", [("stock", "false"), ("fast", "true")])
+def test_killed_and_resumed_run_ends_like_an_uninterrupted_one(learner, compiled, locomotion_dir,
+                                                                tmp_path, monkeypatch):
+    learner_cfg = {f"{role}.{k}": v for role in ("protagonist", "adversary")
+                   for k, v in (("learner", learner), ("compile", compiled))}
+    cfg = tiny("hiqarl", locomotion_dir, **learner_cfg)
     AdversarialTrainer(cfg, tmp_path / "straight").train(quiet=True)
     AdversarialTrainer(cfg, tmp_path / "resumed").train(quiet=True, stop_after=2)  # "killed"
     assert len(read_log(tmp_path / "resumed" / "log.csv")) == 2
@@ -94,11 +111,12 @@ def test_killed_and_resumed_run_ends_like_an_uninterrupted_one(locomotion_dir, t
     a_agents, a_state = load_checkpoint(tmp_path / "straight" / "checkpoint.pkl", restore_rng=False)
     b_agents, b_state = load_checkpoint(tmp_path / "resumed" / "checkpoint.pkl", restore_rng=False)
     for name in ("protagonist", "adversary"):
-        wa, wb = a_agents[name].inner.policy.get_weights(), b_agents[name].inner.policy.get_weights()
-        assert np.array_equal(wa, wb), name
-        critic = lambda agents: np.concatenate(  # noqa: E731
-            [m.get_weights() for m in agents[name].inner._critic_approximator.model])
-        assert np.array_equal(critic(a_agents), critic(b_agents)), name
+        wa, wb = learner_weights(a_agents[name].inner), learner_weights(b_agents[name].inner)
+        assert type(a_agents[name].inner).__name__ == ("FastSAC" if learner == "fast" else
+                                                       "TemperatureSAC" if name == "adversary"
+                                                       else "SAC")
+        for part in wa:
+            assert np.array_equal(wa[part], wb[part]), (name, part)
     assert a_state["curriculum"] == b_state["curriculum"]
     assert a_state["env_rng"] == b_state["env_rng"]
     drop_wall = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa

@@ -8,7 +8,7 @@ from mushroom_rl.utils.spaces import Box
 
 from agents.fast_sac import BatchedMLP, FastSAC
 from agents.networks import MLP
-from agents.sac import SACConfig
+from agents.sac_config import SACConfig
 from foundation.checkpoint import agent_from_bytes, agent_to_bytes
 
 

@@ -12,7 +12,7 @@ from agents.hierarchical import NAV_ACTION, command_from_action
 from agents.locomotion_policy import LocomotionPolicy, export_policy
 from agents.navigation_agents import build_adversary, build_protagonist
 from agents.ppo import PPOConfig, build_ppo_agent
-from agents.sac import SACConfig
+from agents.sac_config import SACConfig
 from environments.locomotion import Go1Locomotion, obs_slice
 from environments.locomotion_config import CommandRange
 from environments.navigation import Go1Navigation
@@ -170,7 +170,7 @@ def test_both_sacs_learn_a_few_hundred_steps(locomotion):
     torch.manual_seed(0)
     env = Go1Navigation(NavigationEnvConfig(), n_envs=1, seed=0)
     small = SACConfig(batch_size=16, initial_replay_size=16, warmup_transitions=24, hidden=(32, 32),
-                      max_replay_size=100)  # a small memory: quick to copy
+                      max_replay_size=100, learner="stock")  # small: quick to copy
     protagonist = build_protagonist(env, locomotion, "sac", small)
     adversary = build_adversary(env, "sac", small)
     core = TwoAgentCore(protagonist, adversary, env)
@@ -207,10 +207,10 @@ def test_hierarchical_and_adversary_agents_save_and_load(locomotion, tmp_path):
 
 
 def test_temperature_sac_uses_each_samples_alpha():
-    from agents.sac import build_sac
+    from agents.sac import build_stock_sac
     torch.manual_seed(0)
     info = MDPInfo(Box(-np.inf * np.ones(3), np.inf * np.ones(3)), Box(-np.ones(1), np.ones(1)), 0.9, 10)
-    sac = build_sac(info, SACConfig(hidden=(8,)), per_sample_temperature=True)
+    sac = build_stock_sac(info, SACConfig(hidden=(8,)), per_sample_temperature=True)
     state = np.array([[0.1, 0.2, 0.5], [0.3, -0.1, 0.01]])  # last entry: the temperature
     absorbing = np.array([0.0, 1.0])
     torch.manual_seed(1)

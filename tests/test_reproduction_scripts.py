@@ -241,7 +241,8 @@ def test_quickstart_trains_evaluates_and_draws_then_skips_on_rerun(tmp_path, cap
     """The README's main job end to end on a tiny budget: a Hi-QARL run, its benchmark
     evaluation against the shipped benchmark adversary, and the picture; a rerun redoes nothing."""
     from launchers import quickstart
-    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8, "hidden": "(16,)"}
+    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8, "hidden": "(16,)",
+             "compile": "false"}
     overrides = ["iterations=1", "env.episode_s=0.4", "schedule.temperatures_per_iteration=1"] + [
         f"{agent}.{k}={v}" for agent in ("protagonist", "adversary") for k, v in small.items()]
     args = ["--episodes", "1", "--output", str(tmp_path), *overrides]
@@ -262,7 +263,8 @@ def test_quickstart_trains_evaluates_and_draws_then_skips_on_rerun(tmp_path, cap
 
 def test_parallel_evaluation_equals_serial_and_a_new_adversary_re_evaluates(tmp_path, capsys):
     from launchers import evaluate
-    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8, "hidden": "(16,)"}
+    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8, "hidden": "(16,)",
+             "compile": "false"}
     overrides = ["iterations=1", "env.episode_s=0.4", "schedule.temperatures_per_iteration=1"] + [
         f"{agent}.{k}={v}" for agent in ("protagonist", "adversary") for k, v in small.items()]
     for method in ("rarl", "static"):

@@ -102,7 +102,8 @@ def test_sigterm_to_a_sweep_stops_its_children(tmp_path):
 def test_a_diverging_run_stops_naming_the_iteration_and_is_not_marked_done(
         locomotion_dir, tmp_path, capsys):
     from launchers import train
-    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8, "hidden": "(16,)"}
+    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8, "hidden": "(16,)",
+             "compile": "false"}
     overrides = [f"locomotion_policy={locomotion_dir}", "iterations=3", "env.episode_s=0.4",
                  "schedule.temperatures_per_iteration=2", "schedule.fit_every=1"] + [
         f"{a}.{k}={v}" for a in ("protagonist", "adversary") for k, v in small.items()] + [

@@ -6,12 +6,20 @@ import torch
 from mushroom_rl.core import MDPInfo
 from mushroom_rl.utils.spaces import Box
 
-from agents.sac import SACConfig, build_sac
+from agents.fast_sac import FastSAC
+from agents.learners import build_sac
+from agents.sac_config import SACConfig
 from hiqarl.adversarial_training import sac_diagnostics
 
 
 def constant_policy(sac, log_std: float) -> None:
     """Every state: mean 0, standard deviation exp(log_std) before the tanh."""
+    if isinstance(sac, FastSAC):  # actor member 0: the mean, member 1: the log-std
+        with torch.no_grad():
+            for p in sac.actor.parameters():
+                p.zero_()
+            sac.actor.biases[-1][1].fill_(log_std)
+        return
     for approximator, bias in ((sac.policy._mu_approximator, 0.0),
                                (sac.policy._sigma_approximator, log_std)):
         network = approximator.model.network
@@ -27,9 +35,11 @@ def tanh_gaussian_entropy(sigma: float, n: int = 400_000) -> float:
     return float(-np.mean(log_n - np.log(1 - np.tanh(u) ** 2 + 1e-6)))
 
 
-def test_temperature_and_entropy_come_from_the_given_states_not_the_memory():
+@pytest.mark.parametrize("learner", ["stock", "fast"])
+def test_temperature_and_entropy_come_from_the_given_states_not_the_memory(learner):
     info = MDPInfo(Box(-np.inf, np.inf, (3,)), Box(-1, 1, (1,)), 0.9, 10)
-    sac = build_sac(info, SACConfig(hidden=(8,), batch_size=4, initial_replay_size=1000),
+    sac = build_sac(info, SACConfig(hidden=(8,), batch_size=4, initial_replay_size=1000,
+                                    learner=learner, compile=False),
                     per_sample_temperature=True)
     old = [(np.array([0.1 * i, 0.0, 0.5]), np.array([0.2]), 1.0, np.array([0.1 * i, 0.1, 0.5]),
             False, False) for i in range(20)]  # stored with temperature 0.5

@@ -138,10 +138,11 @@ def test_an_episode_ending_in_a_fall_leaves_all_its_transitions_in_the_replay_me
     """A SAC adversary deciding every k = 2 control steps and fitted every 3 of its decisions:
     the memory holds exactly the episode's ceil(fall_at / 2) decisions, the last one absorbing."""
     from agents.decimated import DecimatedAgent
-    from agents.sac import SACConfig, build_sac
+    from agents.sac import build_stock_sac
+    from agents.sac_config import SACConfig
     env = CountingEnv(horizon=50, fall_at=fall_at, k=2)
     info = MDPInfo(Box(-np.inf, np.inf, (2,)), Box(-1, 1, (1,)), 0.9, 25, 0.04)
-    sac = build_sac(info, SACConfig(hidden=(8,), batch_size=2, initial_replay_size=2,
+    sac = build_stock_sac(info, SACConfig(hidden=(8,), batch_size=2, initial_replay_size=2,
                                     warmup_transitions=2))
     adversary = DecimatedAgent(env.info, sac, k=2, obs_slice=slice(0, 2))
     protagonist = RecordingAgent([0.0, 0.0, 0.0], slice(0, 3))

@@ -73,6 +73,7 @@ class BatchedMLP(nn.Module):
 
     def set_bf16(self, enabled: bool) -> None:
         self.bf16 = bool(enabled)
+        self.__dict__.pop("_infer_layers", None)
         self.refresh()
 
     def refresh(self) -> None:
@@ -95,6 +96,27 @@ class BatchedMLP(nn.Module):
         """The networks' output (differentiable by autograd in fp32; training steps use
         :meth:`forward_cached` and :meth:`backward` instead)."""
         return self.forward_cached(x)[0]
+
+    def infer(self, x: torch.Tensor) -> torch.Tensor:
+        """:meth:`forward` without ``nn.Module``'s call machinery or the cached layer inputs:
+        the same ops, so the same bits (for the single rows an agent acts on; call it under
+        ``torch.no_grad``)."""
+        layers = self.__dict__.get("_infer_layers")
+        if layers is None:  # the parameter and shadow objects, updated in place
+            layers = self.__dict__["_infer_layers"] = (
+                self._hidden(), (self.weights[-1], self.biases[-1]))
+        hidden, (w_out, b_out) = layers
+        x = x.unsqueeze(0).expand(self.n, -1, -1)
+        if self.bf16:
+            x = x.to(torch.bfloat16)
+        for w, b in hidden:
+            x = torch.relu_(torch.baddbmm(b, x, w))
+        return torch.baddbmm(b_out, x.float() if self.bf16 else x, w_out)
+
+    def __getstate__(self):  # the inference layers are derived, never saved
+        state = dict(self.__dict__)
+        state.pop("_infer_layers", None)
+        return state
 
     def forward_cached(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """Output and the input of every layer (what :meth:`backward` needs)."""
@@ -215,9 +237,12 @@ class _FastSACPolicy(Policy):
         self._add_save_attr()  # rebuilt by FastSAC._post_load
 
     def draw_action(self, state):
+        agent = self._agent
         with torch.no_grad():
             s = torch.as_tensor(np.atleast_2d(state), dtype=torch.float32)
-            a, _ = self._agent._act(s, log_prob=False)
+            mu, raw_log_std = agent.actor.infer(s).unbind(0)  # _act's ops, leaner
+            a, _, _ = agent._squash(mu, raw_log_std, torch.randn_like(mu))
+            a = a * agent._scale + agent._centre
         out = a.numpy().astype(np.float64)
         return out[0] if np.ndim(state) == 1 else out
 

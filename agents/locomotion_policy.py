@@ -48,15 +48,27 @@ class _MeanPolicy(Policy):
         self._add_save_attr(_gaussian="mushroom")
 
     def draw_action(self, state: np.ndarray) -> np.ndarray:
+        mean = self.__dict__.get("_mean") or self._mean_function()
         with torch.inference_mode():
-            s = torch.as_tensor(np.asarray(state), dtype=torch.float32)
-            # nn.Linear's pass, not MLP.act: navigation calls this with 1 row, where MKL's
-            # transposed-weight kernel rounds differently (committed results stay bit-exact)
-            if hasattr(self._gaussian, "mean_t"):  # the network alone, no covariance factor
-                mu = self._gaussian.mean_t(s)
-            else:
-                mu, _ = self._gaussian.get_mean_and_chol(s)
+            mu = mean(torch.as_tensor(np.asarray(state), dtype=torch.float32))
         return mu.numpy().astype(np.float64)
+
+    def _mean_function(self):
+        """The policy network's pass (found once). nn.Linear's ops, not MLP.act: navigation
+        calls it with 1 row, where MKL's transposed-weight kernel rounds differently."""
+        network = getattr(getattr(getattr(self._gaussian, "_mu", None), "model", None),
+                          "network", None)
+        if hasattr(network, "infer"):  # the same ops without nn.Module's call machinery
+            mean = network.infer
+        elif hasattr(self._gaussian, "mean_t"):  # the network alone, no covariance factor
+            mean = self._gaussian.mean_t
+        else:
+            mean = self._mean_of_distribution
+        self.__dict__["_mean"] = mean  # a bound method: copies of the policy rebind it
+        return mean
+
+    def _mean_of_distribution(self, s: torch.Tensor) -> torch.Tensor:
+        return self._gaussian.get_mean_and_chol(s)[0]
 
     def reset(self) -> None:
         pass

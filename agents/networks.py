@@ -7,6 +7,9 @@ import torch
 import torch.nn as nn
 
 ACTIVATIONS = {"elu": nn.ELU, "relu": nn.ReLU, "tanh": nn.Tanh}
+_ACTIVATION_OPS = {"elu": torch._C._nn.elu, "relu": torch.relu, "tanh": torch.tanh}
+"""The aten op each activation module calls (nn.ELU: ``F.elu`` with alpha 1; nn.ReLU:
+``torch.relu``; nn.Tanh: ``torch.tanh``)."""
 
 
 class MLP(nn.Module):
@@ -37,6 +40,23 @@ class MLP(nn.Module):
             x = torch.cat([x, action.float()], dim=-1)
         y = self.out(self.body(x))
         return torch.squeeze(y, -1) if self.squeeze_output else y
+
+    def infer(self, state: torch.Tensor) -> torch.Tensor:
+        """:meth:`forward` for inference on a state batch, without ``nn.Module``'s call
+        machinery: the same aten ops (``linear``, the activation) on the same parameters, so
+        the same bits (tested); for the single rows the navigation level passes every step."""
+        layers = self.__dict__.get("_infer_layers")
+        if layers is None:  # the parameter objects themselves: updates in place, or through
+            # ``.data`` (MushroomRL's set_weights), are seen; a copy or unpickling rebuilds it
+            layers = self.__dict__["_infer_layers"] = [(m.weight, m.bias)
+                                                       for m in self._linears()]
+        activation = _ACTIVATION_OPS[self._activation]
+        with torch.no_grad():
+            x = state.float()
+            for w, b in layers[:-1]:
+                x = activation(torch._C._nn.linear(x, w, b))
+            x = torch._C._nn.linear(x, *layers[-1])
+        return torch.squeeze(x, -1) if self.squeeze_output else x
 
     def act(self, state: torch.Tensor, noise_log_std: torch.Tensor | None = None) -> torch.Tensor:
         """The forward pass of a collection loop (inference mode, state-only networks); with
@@ -74,7 +94,9 @@ class MLP(nn.Module):
         return [m for m in self.body if isinstance(m, nn.Linear)] + [self.out]
 
     def __getstate__(self):  # the acting weights are derived, never saved
-        return {**self.__dict__, "_acting": None}
+        state = {**self.__dict__, "_acting": None}
+        state.pop("_infer_layers", None)
+        return state
 
     def __setstate__(self, state):
         state.setdefault("_acting", None)  # networks pickled before act() existed

@@ -39,7 +39,7 @@ class SACConfig:
     """Table 2 policy log-std bounds."""
     hidden: tuple[int, ...] = (256, 256)
     """Hidden layers of actor and critics (not in the paper)."""
-    learner: Literal["fast", "stock"] = "fast"
+    learner: Literal["fast", "stock"] = "stock"
     """Implementation: ``fast`` (FastSAC, the same update in fused networks) or ``stock``
     (MushroomRL's SAC); learning parity on this task: docs/performance.md."""
     compile: bool = True

@@ -177,7 +177,8 @@ class Go1Navigation(Go1Locomotion):
         self._place_moving_obstacle(slice(None))
         fell, _ = self._proprioception_step(action[:, :12], reward_state=False)
 
-        state = self._nav_state()
+        yaw = _yaw(self._qpos[:, 3:7])  # once per step: the rewards' and the frame's
+        state = self._nav_state(yaw)
         cfg = self.nav_cfg
         terms = np.stack(list(navigation_terms(state, cfg, 1.0 / self.k).values()), axis=1)
         reward = terms.sum(axis=1)
@@ -191,7 +192,7 @@ class Go1Navigation(Go1Locomotion):
                      | (cfg.terminate_on_reach & reached))
         timeout = (self.episode_steps >= cfg.horizon) & ~absorbing
         self._frames = np.roll(self._frames, 1, axis=1)
-        self._frames[:, 0] = self._frame()
+        self._frames[:, 0] = self._frame(yaw)
         record = NavigationStep(
             reached=reached, hit_obstacle=state.hit_obstacle,
             hit_moving_obstacle=self._sensors[:, self._hit_obstacle_adr[0]] > 0,
@@ -202,11 +203,11 @@ class Go1Navigation(Go1Locomotion):
         return self._observe(), reward, absorbing, record
 
     # ------------------------------------------------------------------ observation
-    def _nav_state(self) -> NavState:
+    def _nav_state(self, yaw: np.ndarray) -> NavState:
         qpos = self._qpos
         hits = self._sensors[:, self._hit_obstacle_adr] > 0
         return NavState(
-            position=qpos[:, 0:2].copy(), yaw=_yaw(qpos[:, 3:7]), velocity=self._qvel[:, 0:2].copy(),
+            position=qpos[:, 0:2].copy(), yaw=yaw, velocity=self._qvel[:, 0:2].copy(),
             target=self.target, obstacle_y=self.obstacle_y, hit_obstacle=hits.any(axis=1),
             hit_wall=self._sensors[:, self._hit_wall_adr] > 0)
 
@@ -220,20 +221,35 @@ class Go1Navigation(Go1Locomotion):
 
     def nearest_obstacle_vector(self, position: np.ndarray) -> np.ndarray:
         """World-frame vector from each robot to the closest point of its nearest obstacle."""
-        layout = self.layout
-        centres = np.concatenate([np.stack([np.full(self.n_envs, layout.moving_obstacle_x),
-                                            self.obstacle_y], axis=1)[:, None], self.static_xy],
-                                 axis=1)  # (N, 1 + n_static, 2)
-        halves = np.array([layout.moving_obstacle_half[:2]]
-                          + [layout.static_half[:2]] * layout.n_static)
-        closest = np.clip(position[:, None], centres - halves, centres + halves)
+        centres = self._obstacle_centres()  # (N, 1 + n_static, 2)
+        halves = self._obstacle_halves
+        closest = np.minimum(np.maximum(position[:, None], centres - halves), centres + halves)
         vec = closest - position[:, None]
         nearest = np.argmin(np.linalg.norm(vec, axis=2), axis=1)
         return vec[np.arange(self.n_envs), nearest]
 
-    def _frame(self) -> np.ndarray:
+    def _obstacle_centres(self) -> np.ndarray:
+        """(N, 1 + n_static, 2): the moving obstacle's centre, then the static ones'."""
+        centres = self.__dict__.get("_centres")
+        if centres is None or centres.shape[0] != self.n_envs:
+            centres = self._centres = np.zeros((self.n_envs, 1 + self.layout.n_static, 2))
+        centres[:, 0, 0] = self.layout.moving_obstacle_x
+        centres[:, 0, 1] = self.obstacle_y
+        centres[:, 1:] = self.static_xy
+        return centres
+
+    @property
+    def _obstacle_halves(self) -> np.ndarray:
+        halves = self.__dict__.get("_halves")
+        if halves is None:
+            layout = self.layout
+            halves = self._halves = np.array([layout.moving_obstacle_half[:2]]
+                                             + [layout.static_half[:2]] * layout.n_static)
+        return halves
+
+    def _frame(self, yaw: np.ndarray | None = None) -> np.ndarray:
         position = self._qpos[:, 0:2]
-        yaw = _yaw(self._qpos[:, 3:7])
+        yaw = _yaw(self._qpos[:, 3:7]) if yaw is None else yaw
         c, s = np.cos(yaw), np.sin(yaw)
         to_body = lambda v: np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], 1)
         return np.concatenate([

@@ -1,0 +1,95 @@
+"""Learning of two experiments that differ in one setting (e.g. the SAC learner), seed by seed.
+
+    python results/compare_learners.py --experiments parity-stock parity-fast
+        [--runs-dir results/runs] [--last 10] [--output FILE.json]
+
+For each method run in both experiments and each seed finished in both: the online success rate
+and the protagonist's discounted return, each averaged over the last ``--last`` training
+iterations of the log. Printed as a markdown table with each experiment's mean and seed range
+(min to max); with ``--output`` also written as JSON. Reads stored results only.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from foundation.atomic_io import atomic_write_json
+from foundation.errors import StoredRunsError
+from foundation.paths import RUNS_DIR
+from hiqarl.stored_runs import METHOD_ORDER, read_log, run_folders
+
+COLUMNS = ("success_rate", "protagonist_discounted_return")
+
+
+def late_means(run: Path, last: int) -> dict[str, float]:
+    """Each column's mean over the last ``last`` iterations of a run's log."""
+    rows = read_log(run)[-last:]
+    return {c: float(np.mean([r[c] for r in rows])) for c in COLUMNS}
+
+
+def compare(runs_dir: Path, experiments: list[str], last: int) -> dict[str, dict]:
+    """{method: {experiment: {seed: late means}}} over the seeds finished in every experiment."""
+    found = {}
+    for name in experiments:
+        folder = runs_dir / name
+        if not folder.is_dir():
+            raise StoredRunsError(f"--experiments {name}: no folder {folder}")
+        found[name] = {m: {int(r.name.split("-")[1]): r for r in runs}
+                       for m, runs in run_folders(folder).items()}
+    out = {}
+    for method in [m for m in METHOD_ORDER if all(m in f for f in found.values())]:
+        seeds = sorted(set.intersection(*(set(f[method]) for f in found.values())))
+        if seeds:
+            out[method] = {name: {s: late_means(found[name][method][s], last) for s in seeds}
+                           for name in experiments}
+    if not out:
+        raise StoredRunsError(f"no method has a seed finished in all of {experiments}")
+    return out
+
+
+def markdown(result: dict[str, dict], last: int) -> list[str]:
+    lines = [f"| method | experiment | seeds | success rate (last {last} iterations) | "
+             "discounted return | per seed (success / return) |", "| --- " * 6 + "|"]
+    for method, by_experiment in result.items():
+        for name, by_seed in by_experiment.items():
+            cells = []
+            for column in COLUMNS:
+                v = np.array([m[column] for m in by_seed.values()])
+                digits = 2 if column == "success_rate" else 1
+                cells.append(f"{v.mean():.{digits}f} ({v.min():.{digits}f} to {v.max():.{digits}f})")
+            per_seed = ", ".join(f"{s}: {m['success_rate']:.2f} / "
+                                 f"{m['protagonist_discounted_return']:.1f}"
+                                 for s, m in by_seed.items())
+            lines.append(f"| {method} | {name} | {len(by_seed)} | {cells[0]} | {cells[1]} | "
+                         f"{per_seed} |")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--experiments", nargs=2, required=True)
+    parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
+    parser.add_argument("--last", type=int, default=10)
+    parser.add_argument("--output", type=Path, default=None)
+    args = parser.parse_args(argv)
+    if args.last < 1:
+        parser.error(f"--last {args.last} must be >= 1")
+    try:
+        result = compare(args.runs_dir, args.experiments, args.last)
+    except StoredRunsError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print("\n".join(markdown(result, args.last)))
+    if args.output is not None:
+        atomic_write_json(args.output, {"last_iterations": args.last, "runs": {
+            m: {e: {str(s): v for s, v in d.items()} for e, d in r.items()}
+            for m, r in result.items()}})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -27,4 +27,5 @@ setup(
         "submitit>=1.5",
     ],
     extras_require={"test": ["pytest>=7"]},
+    entry_points={"console_scripts": ["hiqarl = launchers.cli:main"]},
 )

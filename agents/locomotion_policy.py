@@ -20,6 +20,7 @@ from environments.locomotion_config import CommandRange, LocomotionEnvConfig
 from foundation.atomic_io import atomic_write, atomic_write_json
 from foundation.checkpoint import CheckpointError, agent_from_bytes, agent_to_bytes
 from foundation.config import ConfigError, from_dict, to_dict
+from foundation.paths import PRETRAINED_DIR, require_clone
 
 POLICY_FILE = "policy.msh"
 CONFIG_FILE = "env_config.json"
@@ -123,6 +124,8 @@ def load_trained_agent(directory: str | Path) -> tuple[Agent, LocomotionEnvConfi
     learning) and its environment config; a missing or damaged file raises
     :class:`CheckpointError`."""
     directory = Path(directory)
+    if not directory.is_dir() and directory.resolve().is_relative_to(PRETRAINED_DIR):
+        require_clone(f"the shipped locomotion policy {directory.name}")
     policy_path, config_path = directory / POLICY_FILE, directory / CONFIG_FILE
     for path in (policy_path, config_path):
         if not path.is_file():

@@ -27,3 +27,8 @@ class RunLockedError(HiqarlError, RuntimeError):
 
 class DivergenceError(HiqarlError, RuntimeError):
     """A training whose losses, parameters or observations stopped being finite numbers."""
+
+
+class RepositoryNotFound(HiqarlError, FileNotFoundError):
+    """The shipped artefacts or results a command reads live in a clone of the repository, and
+    none was found."""

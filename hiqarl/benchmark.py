@@ -27,7 +27,7 @@ from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
 from foundation.config import require, to_dict
 from foundation.errors import CheckpointError, StoredRunsError
-from foundation.paths import PRETRAINED_DIR, shown_path
+from foundation.paths import PRETRAINED_DIR, require_clone, shown_path
 from hiqarl.stored_runs import read_benchmark
 from hiqarl.two_agent_core import TwoAgentCore
 
@@ -86,6 +86,8 @@ def success_rate(episodes: list[dict[str, Any]]) -> float:
 def load_adversary(folder: str | Path) -> Agent:
     """The benchmark adversary saved in ``folder/agent.msh``."""
     folder = Path(folder)
+    if folder == BENCHMARK_ADVERSARY:
+        require_clone("the shipped benchmark adversary")
     if not (folder / "agent.msh").is_file():
         raise CheckpointError(f"benchmark adversary {folder / 'agent.msh'} does not exist: "
                               "train it with launchers/train_benchmark_adversary.py")

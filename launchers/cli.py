@@ -1,0 +1,83 @@
+"""The ``hiqarl`` command: one entry point with a subcommand for each job.
+
+    hiqarl quickstart
+    hiqarl train --method hiqarl --seed 0 --config quick [key=value ...]
+    hiqarl sweep --methods hiqarl rarl static random --seeds 0 1 2 --config quick
+    hiqarl evaluate --experiment quick
+    hiqarl table --experiment quick
+    hiqarl plots --experiment quick
+    hiqarl <command> --help        (the command's own options)
+
+Each subcommand runs the ``main`` of its launcher (``launchers/<name>.py``, which also runs as a
+script) or of its results script (``results/*.py``, read from the clone: tables and plots are
+made from the stored results there). Only the chosen subcommand's module is imported.
+"""
+from __future__ import annotations
+
+import importlib
+import runpy
+import sys
+from typing import Callable
+
+from foundation.errors import HiqarlError
+from foundation.paths import require_clone
+
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "quickstart": ("launchers.quickstart", "train, evaluate and draw one quick Hi-QARL run"),
+    "train": ("launchers.train", "one adversarial training run (a method and a seed)"),
+    "sweep": ("launchers.sweep", "methods x seeds, in local processes or as a SLURM array"),
+    "evaluate": ("launchers.evaluate", "the benchmark of an experiment's finished runs"),
+    "table": ("results/make_table.py", "the robustness table from stored benchmark results"),
+    "plots": ("results/make_plots.py", "the training plots from stored logs"),
+    "compare": ("results/compare_learners.py", "two experiments' learning, seed by seed"),
+    "play": ("launchers.play_navigation", "play (and film) navigation episodes"),
+    "train-locomotion": ("launchers.train_locomotion", "train the PPO locomotion policy"),
+    "evaluate-locomotion": ("launchers.evaluate_locomotion", "velocity tracking and falls"),
+    "train-benchmark-adversary": ("launchers.train_benchmark_adversary",
+                                  "the benchmark's rational adversary"),
+    "benchmark-throughput": ("launchers.benchmark_adversarial_throughput",
+                             "control steps/s of training, stock against fast"),
+}
+"""Subcommand -> (module or results script, one-line description)."""
+
+
+def usage() -> str:
+    width = max(map(len, SUBCOMMANDS))
+    lines = ["usage: hiqarl <command> [options]   (hiqarl <command> --help: its options)", "",
+             "commands:"]
+    lines += [f"  {name:{width}s}  {text}" for name, (_, text) in SUBCOMMANDS.items()]
+    return "\n".join(lines)
+
+
+def command_main(name: str) -> Callable[[list[str]], int | None]:
+    """The ``main(argv)`` of subcommand ``name``."""
+    target = SUBCOMMANDS[name][0]
+    if target.endswith(".py"):
+        script = require_clone(f"hiqarl {name}") / target
+        return runpy.run_path(str(script), run_name="hiqarl_command")["main"]
+    return importlib.import_module(target).main
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(usage())
+        return 0 if argv else 2
+    name, rest = argv[0], argv[1:]
+    if name not in SUBCOMMANDS:
+        print(f"error: unknown command {name!r}; allowed: {', '.join(SUBCOMMANDS)}",
+              file=sys.stderr)
+        return 2
+    program = sys.argv[0]
+    sys.argv[0] = f"hiqarl {name}"  # argparse names the program after it in usage and errors
+    try:
+        return int(command_main(name)(rest) or 0)
+    except HiqarlError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    finally:
+        sys.argv[0] = program
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -7,7 +7,11 @@ Reads each run's ``benchmark.json`` (written by launchers/evaluate.py) and write
 per method as mean +- std over seeds (sample std) with a 95 % percentile bootstrap confidence
 interval of the mean (``scipy.stats.bootstrap``, 10,000 resamples of the seeds; percentile rather
 than BCa, whose jackknife acceleration is unreliable with a handful of seeds; no interval for a
-single seed), the paper's numbers beside ours. Reads stored results only.
+single seed), the paper's numbers beside ours; a second table of statistics over seeds (the
+95 % t-interval, rliable's interquartile mean, and Hi-QARL against each method: Welch's t test,
+the exact permutation test over seeds, the probability of improvement;
+:mod:`hiqarl.success_statistics`), and each seed's Wilson interval in ``table.json``. Reads
+stored results only.
 """
 from __future__ import annotations
 
@@ -15,10 +19,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from foundation.atomic_io import atomic_write_json, atomic_write_text
 from foundation.errors import StoredRunsError
+from hiqarl.success_statistics import (interquartile_mean, permutation_test,
+                                       probability_of_improvement, stratified_bootstrap_interval,
+                                       t_interval, welch_test, wilson_interval)
 from hiqarl.stored_runs import LABELS, METHOD_ORDER, experiment_arguments, read_benchmark, run_folders
 
 PAPER = {"static": (0.0, 0.0), "random": (0.0, 0.0), "rarl": (0.13, 0.01), "hiqarl": (0.39, 0.09)}
@@ -41,13 +47,28 @@ CI_NAME = f"{CI_LEVEL * 100:.0f} % CI ({CI_METHOD} bootstrap)"
 def bootstrap_ci(values: np.ndarray, seed: int = 0) -> list[float] | None:
     """The table's bootstrap interval (CI_NAME) of the mean over seeds; None for fewer than two
     seeds (no spread to resample)."""
-    values = np.asarray(values, dtype=float)
-    if len(values) < 2:
-        return None
-    result = stats.bootstrap((values,), np.mean, n_resamples=CI_RESAMPLES,
-                             confidence_level=CI_LEVEL, method=CI_METHOD,
-                             rng=np.random.default_rng(seed))
-    return [float(result.confidence_interval.low), float(result.confidence_interval.high)]
+    ci = stratified_bootstrap_interval([values], CI_LEVEL, CI_RESAMPLES, seed)
+    return None if ci is None else list(ci)
+
+
+def seed_statistics(rows: dict[str, dict], reference: str = "hiqarl") -> None:
+    """Add to each method's row: the t-interval of its mean (``t_ci95``), rliable's IQM, each
+    seed's Wilson interval over its episodes, and, against ``reference``, Welch's test, the
+    exact permutation test over seeds and the probability of improvement (the seed is the unit;
+    each number's n is the row's ``seeds`` and ``episodes_per_seed``)."""
+    ref = rows.get(reference)
+    for method, row in rows.items():
+        values = np.array(row["per_seed"], dtype=float)
+        row["t_ci95"] = None if (ci := t_interval(values, CI_LEVEL)) is None else list(ci)
+        row["iqm"] = interquartile_mean(values)
+        row["wilson_ci95_per_seed"] = [list(wilson_interval(k, n)) for k, n in
+                                       zip(row["successes_per_seed"], row["episodes_per_seed"])]
+        if ref is None or method == reference or min(len(values), ref["seeds"]) < 2:
+            continue
+        row[f"{reference}_vs_this"] = {
+            "welch": welch_test(ref["per_seed"], values),
+            "permutation_p": permutation_test(ref["per_seed"], values),
+            "probability_of_improvement": probability_of_improvement(ref["per_seed"], values)}
 
 
 def ci_text(ci: list[float] | None, fmt: str = "[{:.2f}, {:.2f}]") -> str:
@@ -64,7 +85,11 @@ def summarise(group: Path) -> dict[str, dict]:
             continue
         episodes = [e for b in results for e in b["episodes"]]
         values = np.array(rates, dtype=float)
-        rows[method] = {"seeds": len(values), "per_seed": rates, "mean": float(values.mean()),
+        rows[method] = {"seeds": len(values), "per_seed": rates,
+                        "episodes_per_seed": [len(b["episodes"]) for b in results],
+                        "successes_per_seed": [int(round(b["success_rate"] * len(b["episodes"])))
+                                               for b in results],
+                        "mean": float(values.mean()),
                         "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0,
                         "ci95": bootstrap_ci(values), "ci_method": CI_NAME,
                         "paper": PAPER[method],
@@ -76,6 +101,7 @@ def summarise(group: Path) -> dict[str, dict]:
                                           if all("collided_with" in e for e in episodes) else None)}
     if not rows:
         raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)")
+    seed_statistics(rows)
     return rows
 
 
@@ -89,6 +115,21 @@ def markdown(rows: dict[str, dict], experiment: str) -> str:
             lines.append(f"| {LABELS[m]} | {r['seeds']} | {r['mean']:.2f} +- {r['std']:.2f} | "
                          f"{ci_text(r['ci95'])} | "
                          f"{r['paper'][0]:.2f} +- {r['paper'][1]:.2f} |")
+    lines += ["", "Statistics over seeds (the seed is the unit; n = seeds, each of the episodes "
+              "named): 95 % t-interval, rliable's interquartile mean, Hi-QARL against each "
+              "method (Welch's t test, exact permutation test over seeds, probability of "
+              "improvement)", "",
+              "| Algorithm | seeds x episodes | 95 % t-interval | IQM | Welch p | permutation p | "
+              "P(Hi-QARL > it) |", "|---|---|---|---|---|---|---|"]
+    for m in METHOD_ORDER:
+        if m in rows:
+            r, vs = rows[m], rows[m].get("hiqarl_vs_this")
+            episodes = sorted(set(r["episodes_per_seed"]))
+            lines.append(f"| {LABELS[m]} | {r['seeds']} x {'/'.join(map(str, episodes))} | "
+                         f"{ci_text(r['t_ci95'])} | {r['iqm']:.2f} | "
+                         + (" | ".join([f"{vs['welch']['p']:.2f}", f"{vs['permutation_p']:.2f}",
+                                        f"{vs['probability_of_improvement']:.2f}"])
+                            if vs else "- | - | -") + " |")
     lines += ["", "Benchmark episode outcomes, pooled over seeds (fraction of episodes)", "",
               "| Algorithm | " + " | ".join(OUTCOMES) + " |", "|---" * (1 + len(OUTCOMES)) + "|"]
     for m in METHOD_ORDER:

@@ -1,0 +1,120 @@
+"""The Go1 locomotion task (paper section 4.1) as the Gymnasium environment
+``hiqarl/Go1Locomotion-v0``: one :class:`environments.locomotion.Go1Locomotion` robot, its
+physics, observations, rewards, command resampling and pushes, with float32 spaces."""
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import mujoco
+import numpy as np
+
+from environments.locomotion import OBS_DIM, Go1Locomotion
+from environments.locomotion_config import LocomotionEnvConfig
+
+RENDER_MODES = ["rgb_array"]
+"""The render modes of the package's Gymnasium environments."""
+
+
+class BatchFrameRenderer:
+    """RGB frames of simulation 0 of a Go1 environment (its ``mujoco.batch.Batch``), drawn by
+    :class:`mujoco.Renderer` (offscreen: run with ``MUJOCO_GL=egl`` where there is no display)."""
+
+    def __init__(self, env: Go1Locomotion, width: int, height: int):
+        self._batch = env.batch
+        self._model = env.batch.get_model(0)
+        self._data = mujoco.MjData(self._model)
+        self._renderer = mujoco.Renderer(self._model, height, width)
+
+    def render(self, camera: mujoco.MjvCamera) -> np.ndarray:
+        """The current state (positions, velocities, mocap bodies) seen by ``camera``:
+        an (height, width, 3) uint8 array."""
+        self._batch.get_model(0, self._model)  # per-episode masses and friction, if drawn
+        self._batch.get_data(0, self._data)
+        mujoco.mj_forward(self._model, self._data)
+        self._renderer.update_scene(self._data, camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        self._renderer.close()
+
+
+def check_render_mode(render_mode: str | None) -> None:
+    """Refuse render modes other than ``rgb_array`` (or none)."""
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(f"render_mode={render_mode!r} is not supported; allowed: {RENDER_MODES}")
+
+
+def float32_box(low: np.ndarray, high: np.ndarray) -> gymnasium.spaces.Box:
+    """A float32 Box with the given bounds."""
+    return gymnasium.spaces.Box(np.asarray(low, dtype=np.float32),
+                                np.asarray(high, dtype=np.float32), dtype=np.float32)
+
+
+class Go1LocomotionEnv(gymnasium.Env):
+    """Velocity-command tracking with the Go1 (section 4.1, Table 3 rewards).
+
+    Action: the 12 normalised joint targets of :class:`Go1Locomotion` (its bounds, float32;
+    actions are cast to float64 for the simulation). Observation: the 57 values of
+    :data:`environments.locomotion.OBS_LAYOUT` as float32. The environment draws the velocity
+    commands itself (at reset and every ``randomization.command_interval_s``); ``info`` holds
+    the MushroomRL step's values: ``command`` (the command this step's reward tracked; the
+    observation carries the one to follow next), ``command_age``, ``fell``, ``lin_vel``,
+    ``ang_vel`` and each weighted reward term as ``reward_<term>``. Episodes are truncated
+    after ``config.horizon`` steps. The penalty factor of the reward schedule follows
+    ``mdp.env_steps``, which a trainer sets (zero, the schedule's start, by default).
+    """
+
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 50}
+
+    def __init__(self, config: LocomotionEnvConfig = LocomotionEnvConfig(), seed: int = 0,
+                 render_mode: str | None = None, width: int = 640, height: int = 480):
+        check_render_mode(render_mode)
+        self.mdp = Go1Locomotion(config, n_envs=1, seed=seed)
+        """The MushroomRL environment stepped."""
+        info = self.mdp.info
+        self.horizon = int(info.horizon)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / info.dt)}
+        self.render_mode = render_mode
+        self.action_space = float32_box(info.action_space.low, info.action_space.high)
+        self.observation_space = float32_box(np.full(OBS_DIM, -np.inf), np.full(OBS_DIM, np.inf))
+        self._size = (int(width), int(height))
+        self._renderer: BatchFrameRenderer | None = None
+        self._steps = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        """A new episode; with ``seed``, the environment's generator starts from it (the same
+        seed gives the same episode for the same actions)."""
+        super().reset(seed=seed)
+        if seed is not None:
+            self.mdp.seed(seed)
+        self._steps = 0
+        return self.mdp.reset().astype(np.float32), {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        obs, reward, absorbing, info = self.mdp.step(np.asarray(action, dtype=np.float64))
+        self._steps += 1
+        truncated = self._steps >= self.horizon and not absorbing
+        info = {k: np.array(v) if isinstance(v, np.ndarray) else v for k, v in info.items()}
+        return obs.astype(np.float32), float(reward), bool(absorbing), truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``: the robot seen by a camera following its trunk."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() needs a render_mode, e.g. "
+                                  "gymnasium.make(id, render_mode='rgb_array')")
+            return None
+        if self._renderer is None:
+            self._renderer = BatchFrameRenderer(self.mdp, *self._size)
+        camera = mujoco.MjvCamera()
+        camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        camera.trackbodyid = self.mdp.batch.model.body("trunk").id
+        camera.distance, camera.elevation, camera.azimuth = 1.6, -20.0, 135.0
+        return self._renderer.render(camera)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self.mdp.close()

@@ -1,0 +1,188 @@
+"""The Go1 navigation task (paper sections 4 and 4.1) from the protagonist's side as the
+Gymnasium environment ``hiqarl/Go1Navigation-v0``: navigation actions at the navigation rate,
+the frozen locomotion policy below them and the obstacle driven by a fixed adversary."""
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import gymnasium
+import mujoco
+import numpy as np
+from mushroom_rl.core import Agent
+
+from agents.decimated import DecimatedAgent
+from agents.hierarchical import HierarchicalNavigationAgent
+from agents.locomotion_policy import LocomotionPolicy
+from agents.navigation_agents import build_adversary, decision_info
+from agents.temperature_slot import with_temperature
+from agents.uniform_random import StillAgent
+from environments.gymnasium_tasks import (RENDER_MODES, BatchFrameRenderer, check_render_mode,
+                                          float32_box)
+from environments.navigation import Go1Navigation
+from environments.navigation_config import NavigationEnvConfig
+from foundation.checkpoint import load_saved_agent
+from foundation.paths import PRETRAINED_DIR, repo_path
+
+LOCOMOTION_POLICY = PRETRAINED_DIR / "locomotion"
+"""The shipped locomotion policy, the default low level."""
+FIXED_ADVERSARIES = ("still", "random")
+
+
+class Go1NavigationEnv(gymnasium.Env):
+    """Reach the target past a moving box, commanding the frozen Go1 gait (sections 4, 4.1).
+
+    One step is one decision of the navigation policy: the action (vx, vy, wz) in [-1, 1]^3 is
+    mapped onto the locomotion policy's command range and rate-limited by
+    :class:`agents.hierarchical.HierarchicalNavigationAgent`, whose frozen locomotion policy
+    (``locomotion_policy``: a policy folder, by default the shipped one) turns it into joint
+    targets at each of the k control steps (k = 50 Hz / ``config.nav_hz``). The box moves as
+    ``adversary`` decides at the same rate: ``"still"``, ``"random"`` (the Random baseline's
+    waypoints) or the folder of a saved adversary (an exported ``agent.msh`` such as
+    ``results/pretrained/benchmark_adversary``, or a training run), which acts with its mean
+    action and, if it reads the adversary temperature (Hi-QARL), is given ``temperature``.
+
+    Observation: the navigation block of :class:`environments.navigation.Go1Navigation`
+    (``history`` frames of 11 values), float32. Reward: the sum of the k control steps'
+    navigation rewards (Table 4). ``terminated``: a fall, or a collision or the target reached
+    where the config ends episodes on them; ``truncated``: the episode's ``config.episode_s``
+    ran out. ``info``: ``reached`` and ``collided`` (at some control step of this step),
+    ``success`` (reached, with no collision or fall so far), ``fell``, ``distance`` to the
+    target and the adversary's reward (Table 5) summed over the step.
+    """
+
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 10}
+
+    def __init__(self, config: NavigationEnvConfig = NavigationEnvConfig(),
+                 adversary: str | os.PathLike = "still",
+                 locomotion_policy: str | os.PathLike = LOCOMOTION_POLICY,
+                 temperature: float = 1e-3, seed: int = 0, render_mode: str | None = None,
+                 width: int = 640, height: int = 480):
+        check_render_mode(render_mode)
+        self.mdp = Go1Navigation(config, n_envs=1, seed=seed)
+        """The MushroomRL environment stepped (at the 50 Hz control rate)."""
+        mdp = self.mdp
+        self.k = mdp.k
+        self.metadata = {**self.metadata, "render_fps": config.nav_hz}
+        self.render_mode = render_mode
+        self.action_space = float32_box(-np.ones(3), np.ones(3))
+        nav_dim = mdp.nav_slice.stop - mdp.nav_slice.start
+        self.observation_space = float32_box(np.full(nav_dim, -np.inf), np.full(nav_dim, np.inf))
+        self.protagonist = self._protagonist(LocomotionPolicy.load(repo_path(locomotion_policy)))
+        """The package's hierarchical agent; its navigation decisions are this env's actions."""
+        self._adversary_name = adversary
+        self.adversary = self._adversary(seed)
+        """The obstacle's agent (decides every k control steps)."""
+        obs_dim = mdp.info.observation_space.shape[0]
+        reads_temperature = obs_dim in observed_entries(self.adversary.obs_slice)
+        self.temperature = float(temperature) if reads_temperature else None
+        """The temperature the saved adversary reads (Hi-QARL); None for one that reads none."""
+        self._obs = np.zeros(obs_dim)
+        self._ended = True  # until the first reset
+        self._size = (int(width), int(height))
+        self._renderer: BatchFrameRenderer | None = None
+
+    def _protagonist(self, locomotion: LocomotionPolicy) -> HierarchicalNavigationAgent:
+        """The hierarchical agent as :func:`agents.navigation_agents.build_protagonist` builds
+        it, deciding what it is handed (MushroomRL's ``next_action``) instead of a SAC's draw."""
+        mdp, cfg = self.mdp, self.mdp.nav_cfg
+        locomotion.check_compatible(mdp.cfg.sim, cfg.commands)
+        index = np.arange(mdp.nav_slice.start, mdp.nav_slice.stop)
+        rate = cfg.command_rate_limit if cfg.limit_command_rate else None
+        return HierarchicalNavigationAgent(mdp.info, StillAgent(decision_info(mdp, index, 3)),
+                                           locomotion, self.k, index, mdp.loco_slice,
+                                           command_rate_limit=rate)
+
+    def _adversary(self, seed: int) -> DecimatedAgent:
+        if str(self._adversary_name) in FIXED_ADVERSARIES:
+            return build_adversary(self.mdp, str(self._adversary_name), seed=seed)
+        agent = load_saved_agent(repo_path(self._adversary_name), "adversary")
+        check_saved_adversary(agent, self.mdp)
+        agent.deterministic = True
+        return agent
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        """A new episode; with ``seed``, the environment's generator (start, target, obstacles)
+        and a random adversary's start from it."""
+        super().reset(seed=seed)
+        if seed is not None:
+            self.mdp.seed(seed)
+            if str(self._adversary_name) == "random":
+                self.adversary = self._adversary(seed)
+        self._obs = self.mdp.reset()
+        self.protagonist.episode_start()
+        self.adversary.episode_start()
+        self._ended = False
+        return self._observation(), {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._ended:
+            raise RuntimeError("no episode is running (none started, or it ended): call reset()")
+        protagonist, adversary = self.protagonist, self.adversary
+        protagonist.inner.next_action = np.asarray(action, dtype=np.float64).reshape(3)
+        reward = adversary_reward = 0.0
+        reached = collided = False
+        for _ in range(self.k):
+            state = with_temperature(self._obs, self.temperature)
+            a_p = np.asarray(protagonist.draw_action(state))
+            a_a = np.ravel(adversary.draw_action(state))
+            self._obs, r, absorbing, record = self.mdp.step(np.concatenate(
+                [a_p[protagonist.env_action_slot], a_a[adversary.env_action_slot]]))
+            reward += r
+            adversary_reward += float(record.adversary_reward)
+            reached |= bool(record.reached)
+            collided |= bool(record.collided)
+            if absorbing or record.timeout:
+                break
+        truncated = bool(record.timeout)
+        self._ended = absorbing or truncated
+        info = {"success": bool(record.success), "reached": reached, "collided": collided,
+                "fell": bool(record.fell), "distance": float(record.distance),
+                "adversary_reward": adversary_reward}
+        return self._observation(), float(reward), bool(absorbing), truncated, info
+
+    def _observation(self) -> np.ndarray:
+        return self._obs[self.mdp.nav_slice].astype(np.float32)
+
+    def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``: the room from above, with the robot, the boxes and
+        the target."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() needs a render_mode, e.g. "
+                                  "gymnasium.make(id, render_mode='rgb_array')")
+            return None
+        if self._renderer is None:
+            self._renderer = BatchFrameRenderer(self.mdp, *self._size)
+        camera = mujoco.MjvCamera()
+        camera.lookat[:] = (0.0, 0.0, 0.0)
+        camera.distance = 1.6 * max(abs(w.x) + w.hx for w in self.mdp.layout.walls) + 2.0
+        camera.elevation, camera.azimuth = -60.0, 90.0
+        return self._renderer.render(camera)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        self.mdp.close()
+
+
+def check_saved_adversary(agent: Agent, env: Go1Navigation) -> None:
+    """Refuse a saved adversary that does not read this environment's adversary block (and
+    optionally the temperature slot after the observation) at its navigation rate."""
+    obs_dim = env.info.observation_space.shape[0]
+    if not isinstance(agent, DecimatedAgent):
+        raise ValueError(f"a saved adversary is a DecimatedAgent, not {type(agent).__name__}")
+    index = observed_entries(agent.obs_slice)
+    block = list(range(env.adv_slice.start, env.adv_slice.stop))
+    if [i for i in index.tolist() if i != obs_dim] != block or agent.k != env.k:
+        raise ValueError(f"the saved adversary reads entries {index.tolist()} every {agent.k} "
+                         f"control steps; this environment's adversary block is {block} "
+                         f"(temperature slot {obs_dim}) every {env.k} steps")
+
+
+def observed_entries(obs_slice: slice | np.ndarray) -> np.ndarray:
+    """The entries of the state that a decimated agent reading ``obs_slice`` sees."""
+    if isinstance(obs_slice, slice):
+        return np.arange(obs_slice.start or 0, obs_slice.stop, obs_slice.step or 1)
+    return np.asarray(obs_slice)

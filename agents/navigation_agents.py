@@ -28,18 +28,20 @@ def decision_info(env: Go1Navigation, obs: np.ndarray, action_dim: int) -> MDPIn
 
 
 def build_protagonist(env: Go1Navigation, locomotion: LocomotionPolicy,
-                      policy: Literal["sac", "random", "scripted"] = "sac",
+                      policy: Literal["sac", "random", "scripted", "swerve"] = "sac",
                       sac: SACConfig = SACConfig(),
                       seed: int = 0, with_temperature: bool = False
                       ) -> HierarchicalNavigationAgent:
-    """The hierarchical navigation agent (ordinary SAC with learned temperature); checks that
-    the locomotion policy fits the environment. ``with_temperature``: the adversary's alpha,
+    """The hierarchical navigation agent: ordinary SAC with learned temperature, ``random``,
+    or a calibration protagonist (``scripted``: the straight walker; ``swerve``: the swerver;
+    :mod:`agents.scripted_navigator`); checks that the locomotion policy fits the environment. ``with_temperature``: the adversary's alpha,
     appended by the core, is part of its observation (Hi-QARL)."""
     locomotion.check_compatible(env.cfg.sim, env.nav_cfg.commands)
     index = observation_index(env.nav_slice, env.info.observation_space.shape[0], with_temperature)
     info = decision_info(env, index, 3)
     inner = {"sac": lambda: build_sac(info, sac), "random": lambda: UniformRandomAgent(info, seed),
-             "scripted": lambda: ScriptedNavigator(info)}[policy]()
+             "scripted": lambda: ScriptedNavigator(info),
+             "swerve": lambda: ScriptedNavigator(info, rule="swerve")}[policy]()
     rate = env.nav_cfg.command_rate_limit if env.nav_cfg.limit_command_rate else None
     return HierarchicalNavigationAgent(env.info, inner, locomotion, env.k, index, env.loco_slice,
                                        command_rate_limit=rate)

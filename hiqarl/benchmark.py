@@ -21,6 +21,8 @@ import numpy as np
 import torch
 from mushroom_rl.core import Agent
 
+from agents.locomotion_policy import LocomotionPolicy
+from agents.navigation_agents import build_protagonist
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write_json
@@ -28,13 +30,16 @@ from foundation.checkpoint import load_saved_agent
 from foundation.config import require, to_dict
 from foundation.errors import CheckpointError, StoredRunsError
 from foundation.paths import PRETRAINED_DIR, require_clone, shown_path
-from hiqarl.stored_runs import read_benchmark
+from hiqarl.stored_runs import CALIBRATION_DIR, read_benchmark
 from hiqarl.two_agent_core import TwoAgentCore
 
 BENCHMARK_ADVERSARY = PRETRAINED_DIR / "benchmark_adversary"
 """The shipped benchmark adversary's folder."""
 BENCHMARK_ENV = NavigationEnvConfig(layout="benchmark", terminate_on_collision=True,
                                     terminate_on_reach=True)
+CALIBRATION = {"straight": "scripted", "swerve": "swerve"}
+"""The calibration protagonists (:data:`hiqarl.stored_runs.CALIBRATION_LABELS`), by name: the
+protagonist policy of :func:`agents.navigation_agents.build_protagonist` each one is."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,6 +117,29 @@ def evaluate_run(run: Path, method: str, cfg: BenchmarkConfig, adversary_path: P
                                                "run": run.name, "success_rate": rate,
                                                "episodes": episodes})
     return f"{run}: success rate {rate:.3f} over {len(episodes)} episodes"
+
+
+def evaluate_calibration(group: Path, cfg: BenchmarkConfig, adversary_path: Path,
+                         locomotion_path: Path, force: bool = False) -> Iterator[str]:
+    """Play the benchmark with each calibration protagonist over ``locomotion_path``'s gait, as
+    the experiment's runs are played (same settings), into ``group/calibration/<name>/``;
+    yields one line per protagonist. Already evaluated with these settings: skipped."""
+    settings = {**benchmark_settings(cfg, adversary_path),
+                "locomotion_policy": shown_path(locomotion_path)}
+    for name, policy in CALIBRATION.items():
+        folder = group / CALIBRATION_DIR / name
+        if (folder / "benchmark.json").exists() and not force and (
+                read_benchmark(folder) or {}).get("settings") == settings:
+            yield f"{folder}: already evaluated"
+            continue
+        env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
+        protagonist = build_protagonist(env, LocomotionPolicy.load(locomotion_path), policy)
+        episodes = evaluate_protagonist(protagonist, load_adversary(adversary_path), cfg)
+        rate = success_rate(episodes)
+        atomic_write_json(folder / "benchmark.json", {
+            "settings": settings, "method": f"{CALIBRATION_DIR}-{name}", "run": name,
+            "success_rate": rate, "episodes": episodes})
+        yield f"{folder}: success rate {rate:.3f} over {len(episodes)} episodes"
 
 
 def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,

@@ -12,6 +12,12 @@ from foundation.paths import REPO_ROOT
 from hiqarl.methods import METHODS
 
 METHOD_ORDER = ("static", "random", "rarl", "hiqarl")
+CALIBRATION_DIR = "calibration"
+"""Where an experiment keeps its calibration protagonists' outcomes:
+``<experiment>/calibration/<name>/benchmark.json``."""
+CALIBRATION_LABELS = {"straight": "Straight walker (scripted)", "swerve": "Swerver (scripted)"}
+"""The calibration protagonists (:mod:`agents.scripted_navigator`), by name, as tables print
+them."""
 LABELS = {"static": "Static", "random": "Random", "rarl": "RARL", "hiqarl": "Hi-QARL (ours)"}
 
 
@@ -50,6 +56,16 @@ def check_one_config(group: Path, runs: list[Path]) -> None:
             elif value != seen[key][0]:
                 raise StoredRunsError(f"{group} holds runs of different configs: {run} differs "
                                       f"from {seen[key][1]} in {key!r} (beyond method and seed)")
+
+
+def calibration_results(group: Path) -> dict[str, dict[str, Any]]:
+    """The stored benchmark outcomes of the experiment's calibration protagonists, by name."""
+    out = {}
+    for name in CALIBRATION_LABELS:
+        result = read_benchmark(group / CALIBRATION_DIR / name)
+        if result is not None:
+            out[name] = result
+    return out
 
 
 def read_log(run: Path) -> list[dict[str, float]]:

@@ -2,13 +2,16 @@
 
     python launchers/evaluate.py --experiment quick [--episodes 50] [--methods ...] [--force]
         [--jobs 2]
-        [--adversary results/pretrained/benchmark_adversary]
+        [--adversary results/pretrained/benchmark_adversary] [--no-calibration]
 
 For each finished run folder results/runs/<experiment>/<method>/seed-<n>/, loads the protagonist
 from its checkpoint, plays the benchmark episodes against the benchmark adversary (fixed
 evaluation seed: the same episodes for every run) and writes each episode's outcome to
 ``benchmark.json`` in the run folder (atomically). Runs already evaluated with the same settings
-are skipped unless --force. ``--jobs N`` evaluates N runs at a time in separate processes (each
+are skipped unless --force. The calibration protagonists (the scripted straight walker and
+swerver, over the shipped gait) are played on the same episodes into
+results/runs/<experiment>/calibration/<name>/, rows of every table, unless --no-calibration.
+``--jobs N`` evaluates N runs at a time in separate processes (each
 uses one core: the networks see one sample per call).
 """
 from __future__ import annotations
@@ -18,10 +21,11 @@ import sys
 from pathlib import Path
 
 from foundation.errors import ConfigError, HiqarlError
-from foundation.paths import RUNS_DIR
+from foundation.paths import PRETRAINED_DIR, RUNS_DIR
 from hiqarl.benchmark import (
     BENCHMARK_ADVERSARY,
     BenchmarkConfig,
+    evaluate_calibration,
     evaluate_experiment,
     load_adversary,
 )
@@ -37,6 +41,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=BenchmarkConfig().episodes)
     parser.add_argument("--adversary", type=Path, default=BENCHMARK_ADVERSARY)
     parser.add_argument("--force", action="store_true")
+    parser.add_argument("--no-calibration", action="store_true",
+                        help="skip the scripted calibration protagonists")
+    parser.add_argument("--locomotion", type=Path, default=PRETRAINED_DIR / "locomotion",
+                        help="the gait of the calibration protagonists")
     parser.add_argument("--jobs", type=int, default=1, help="runs evaluated in parallel processes")
     args = parser.parse_args(argv)
     try:
@@ -52,9 +60,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     try:
-        for line in evaluate_experiment(args.runs_dir / args.experiment, args.methods, cfg,
-                                        args.adversary, args.force, args.jobs):
+        group = args.runs_dir / args.experiment
+        for line in evaluate_experiment(group, args.methods, cfg, args.adversary, args.force,
+                                        args.jobs):
             print(line)
+        if not args.no_calibration:
+            for line in evaluate_calibration(group, cfg, args.adversary, args.locomotion,
+                                             args.force):
+                print(line)
     except HiqarlError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -25,7 +25,8 @@ from foundation.errors import StoredRunsError
 from hiqarl.success_statistics import (interquartile_mean, permutation_test,
                                        probability_of_improvement, stratified_bootstrap_interval,
                                        t_interval, welch_test, wilson_interval)
-from hiqarl.stored_runs import LABELS, METHOD_ORDER, experiment_arguments, read_benchmark, run_folders
+from hiqarl.stored_runs import (CALIBRATION_LABELS, LABELS, METHOD_ORDER, calibration_results,
+                                experiment_arguments, read_benchmark, run_folders)
 
 PAPER = {"static": (0.0, 0.0), "random": (0.0, 0.0), "rarl": (0.13, 0.01), "hiqarl": (0.39, 0.09)}
 """The paper's robustness over 10 seeds, mean and +- (printed with a '%' sign; read as fractions)."""
@@ -102,6 +103,15 @@ def summarise(group: Path) -> dict[str, dict]:
     if not rows:
         raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)")
     seed_statistics(rows)
+    calibration = {}
+    for name, result in calibration_results(group).items():
+        successes = int(round(result["success_rate"] * len(result["episodes"])))
+        calibration[name] = {"success_rate": result["success_rate"],
+                             "episodes": len(result["episodes"]),
+                             "wilson_ci95": list(wilson_interval(successes,
+                                                                 len(result["episodes"])))}
+    if calibration:  # the scripted protagonists: how hard this protocol is
+        rows["calibration"] = calibration
     return rows
 
 
@@ -115,6 +125,9 @@ def markdown(rows: dict[str, dict], experiment: str) -> str:
             lines.append(f"| {LABELS[m]} | {r['seeds']} | {r['mean']:.2f} +- {r['std']:.2f} | "
                          f"{ci_text(r['ci95'])} | "
                          f"{r['paper'][0]:.2f} +- {r['paper'][1]:.2f} |")
+    for name, c in rows.get("calibration", {}).items():
+        lines.append(f"| {CALIBRATION_LABELS[name]} | - | {c['success_rate']:.2f} "
+                     f"({c['episodes']} episodes) | {ci_text(c['wilson_ci95'])} (Wilson) | - |")
     lines += ["", "Statistics over seeds (the seed is the unit; n = seeds, each of the episodes "
               "named): 95 % t-interval, rliable's interquartile mean, Hi-QARL against each "
               "method (Welch's t test, exact permutation test over seeds, probability of "
@@ -157,6 +170,9 @@ def latex(rows: dict[str, dict]) -> str:
             lines.append(f"{name} & {r['seeds']} & ${r['mean']:.2f}\\pm{r['std']:.2f}$ & "
                          f"{ci_text(r['ci95'], '$[{:.2f}, {:.2f}]$')} & "
                          f"${r['paper'][0]:.2f}\\pm{r['paper'][1]:.2f}$ \\\\")
+    for name, c in rows.get("calibration", {}).items():
+        lines.append(f"{CALIBRATION_LABELS[name]} & -- & ${c['success_rate']:.2f}$ & "
+                     f"{ci_text(c['wilson_ci95'], '$[{:.2f}, {:.2f}]$')} (Wilson) & -- \\\\")
     lines += [r"\hline", r"\end{tabular}"]
     return "\n".join(lines) + "\n"
 

@@ -270,7 +270,8 @@ def test_parallel_evaluation_equals_serial_and_a_new_adversary_re_evaluates(tmp_
     for method in ("rarl", "static"):
         assert train.main(["--method", method, "--config", "quick", "--runs-dir", str(tmp_path),
                            "--experiment", "exp", "--quiet", *overrides]) == 0
-    base = ["--experiment", "exp", "--runs-dir", str(tmp_path), "--episodes", "2"]
+    base = ["--experiment", "exp", "--runs-dir", str(tmp_path), "--episodes", "2",
+            "--no-calibration"]
     assert evaluate.main(base + ["--jobs", "2"]) == 0
     parallel = {m: json.loads((tmp_path / "exp" / m / "seed-0" / "benchmark.json").read_text())
                 for m in ("rarl", "static")}
@@ -289,3 +290,35 @@ def test_parallel_evaluation_equals_serial_and_a_new_adversary_re_evaluates(tmp_
     assert evaluate.main(base + ["--adversary", str(other), "--methods", "static"]) == 0
     assert "already evaluated" in capsys.readouterr().out
     assert evaluate.main(base + ["--jobs", "0"]) == 2
+    assert not (tmp_path / "exp" / "calibration").exists()
+    # the calibration protagonists: the same episodes, kept beside the runs, not redone
+    calibrated = base[:-1] + ["--methods", "static", "--episodes", "1"]
+    assert evaluate.main(calibrated) == 0
+    for name in ("straight", "swerve"):
+        stored = json.loads((tmp_path / "exp" / "calibration" / name / "benchmark.json")
+                            .read_text())
+        assert stored["method"] == f"calibration-{name}" and len(stored["episodes"]) == 1
+        assert stored["settings"]["locomotion_policy"] == "results/pretrained/locomotion"
+    capsys.readouterr()
+    assert evaluate.main(calibrated) == 0
+    assert capsys.readouterr().out.count("already evaluated") == 3
+
+
+def test_calibration_protagonists_are_rows_of_the_table(tmp_path):
+    group = make_results(tmp_path, {"hiqarl": [0.2, 0.4], "rarl": [0.1, 0.3]})
+    for name, rate in (("straight", 0.3), ("swerve", 0.5)):
+        folder = group / "calibration" / name
+        folder.mkdir(parents=True)
+        (folder / "benchmark.json").write_text(json.dumps({"success_rate": rate,
+                                                           "episodes": episodes(rate)}))
+    main = script("make_table.py")["main"]
+    assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
+                 "--output-dir", str(tmp_path / "out")]) == 0
+    # Wilson, 3 of 10: centre (0.3 + z^2/20) / (1 + z^2/10) = 0.3555, half-width 0.2477
+    table = (tmp_path / "out" / "table.md").read_text()
+    assert "| Straight walker (scripted) | - | 0.30 (10 episodes) | [0.11, 0.60] (Wilson) | - |" \
+        in table
+    assert "| Swerver (scripted) | - | 0.50 (10 episodes) |" in table
+    stored = json.loads((tmp_path / "out" / "table.json").read_text())["calibration"]
+    assert stored["straight"]["wilson_ci95"] == pytest.approx([0.1078, 0.6032], abs=1e-4)
+    assert "Straight walker (scripted) & -- & $0.30$" in (tmp_path / "out" / "table.tex").read_text()

@@ -2,7 +2,7 @@
 
     python launchers/evaluate.py --experiment quick [--episodes 50] [--methods ...] [--force]
         [--jobs 2]
-        [--adversary results/pretrained/benchmark_adversary] [--no-calibration]
+        [--adversary results/pretrained/benchmark_adversary] [--no-calibration | --only-calibration]
 
 For each finished run folder results/runs/<experiment>/<method>/seed-<n>/, loads the protagonist
 from its checkpoint, plays the benchmark episodes against the benchmark adversary (fixed
@@ -43,6 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--force", action="store_true")
     parser.add_argument("--no-calibration", action="store_true",
                         help="skip the scripted calibration protagonists")
+    parser.add_argument("--only-calibration", action="store_true",
+                        help="evaluate the scripted calibration protagonists alone")
     parser.add_argument("--locomotion", type=Path, default=PRETRAINED_DIR / "locomotion",
                         help="the gait of the calibration protagonists")
     parser.add_argument("--jobs", type=int, default=1, help="runs evaluated in parallel processes")
@@ -53,6 +55,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"unknown method(s) {unknown}; allowed: {list(METHODS)}")
         if args.jobs < 1:
             raise ConfigError(f"--jobs {args.jobs} must be >= 1")
+        if args.no_calibration and args.only_calibration:
+            raise ConfigError("--no-calibration and --only-calibration exclude each other")
         cfg = BenchmarkConfig(episodes=args.episodes)
         cfg.validate()
         load_adversary(args.adversary)  # fail before any work
@@ -61,9 +65,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         group = args.runs_dir / args.experiment
-        for line in evaluate_experiment(group, args.methods, cfg, args.adversary, args.force,
-                                        args.jobs):
-            print(line)
+        if not args.only_calibration:
+            for line in evaluate_experiment(group, args.methods, cfg, args.adversary, args.force,
+                                            args.jobs):
+                print(line)
         if not args.no_calibration:
             for line in evaluate_calibration(group, cfg, args.adversary, args.locomotion,
                                              args.force):

@@ -322,3 +322,21 @@ def test_calibration_protagonists_are_rows_of_the_table(tmp_path):
     stored = json.loads((tmp_path / "out" / "table.json").read_text())["calibration"]
     assert stored["straight"]["wilson_ci95"] == pytest.approx([0.1078, 0.6032], abs=1e-4)
     assert "Straight walker (scripted) & -- & $0.30$" in (tmp_path / "out" / "table.tex").read_text()
+
+
+def test_calibration_of_other_benchmark_settings_is_left_out(tmp_path, capsys):
+    group = make_results(tmp_path, {"hiqarl": [0.2, 0.4]})
+    for run in (group / "hiqarl").glob("seed-*"):
+        stored = json.loads((run / "benchmark.json").read_text())
+        (run / "benchmark.json").write_text(json.dumps({**stored, "settings": {"episodes": 10}}))
+    for name, settings in (("straight", {"episodes": 10, "locomotion_policy": "p"}),
+                           ("swerve", {"episodes": 20, "locomotion_policy": "p"})):
+        (group / "calibration" / name).mkdir(parents=True)
+        (group / "calibration" / name / "benchmark.json").write_text(json.dumps(
+            {"settings": settings, "success_rate": 0.3, "episodes": episodes(0.3)}))
+    main = script("make_table.py")["main"]
+    assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
+                 "--output-dir", str(tmp_path / "out")]) == 0
+    table = (tmp_path / "out" / "table.md").read_text()
+    assert "Straight walker (scripted)" in table and "Swerver" not in table
+    assert "leaving out the calibration protagonist swerve" in capsys.readouterr().err

@@ -23,6 +23,7 @@ from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_adversary, build_protagonist
 from agents.sac_config import SACConfig
 from environments.navigation import Go1Navigation
+from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write, atomic_write_json
 from foundation.checkpoint import save_agent
 from foundation.config import require, to_dict
@@ -50,6 +51,29 @@ class BenchmarkAdversaryConfig:
         require(self.fit_every >= 1, f"fit_every={self.fit_every} must be >= 1")
 
 
+def training_env(episode_s: float) -> NavigationEnvConfig:
+    """The benchmark room as an adversary trains in it: episodes of ``episode_s`` seconds that
+    go on after a collision or the target (the adversary keeps learning)."""
+    return dataclasses.replace(BENCHMARK_ENV, terminate_on_collision=False,
+                               terminate_on_reach=False, episode_s=episode_s)
+
+
+def train_adversary_against(core: TwoAgentCore, episodes: int, fit_every: int,
+                            desc: str = "adversary", quiet: bool = False
+                            ) -> list[dict[str, Any]]:
+    """Fit the core's adversary, and only it, for ``episodes`` episodes (one SAC step every
+    ``fit_every`` navigation steps); the protagonist acts and never learns. One log row per
+    episode."""
+    rows = []
+    for episode in tqdm(range(episodes), desc=desc, disable=quiet):
+        r = core.run(n_episodes=1, learners=("adversary",),
+                     n_steps_per_fit=fit_every * core.mdp.k)[0]
+        rows.append({"episode": episode + 1, "adversary_return": round(r.adversary_return, 4),
+                     "collided": int(r.collided), "reached": int(r.reached),
+                     "protagonist_success": int(r.success)})
+    return rows
+
+
 def train_benchmark_adversary(cfg: BenchmarkAdversaryConfig, locomotion: LocomotionPolicy,
                               output: Path, quiet: bool = False) -> list[dict[str, Any]]:
     """Train the adversary and write ``agent.msh``, ``config.json`` and ``train_log.csv`` into
@@ -58,20 +82,15 @@ def train_benchmark_adversary(cfg: BenchmarkAdversaryConfig, locomotion: Locomot
     torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
-    env_cfg = dataclasses.replace(BENCHMARK_ENV, terminate_on_collision=False,
-                                  terminate_on_reach=False, episode_s=cfg.episode_s)
+    env_cfg = training_env(cfg.episode_s)
     env = Go1Navigation(env_cfg, n_envs=1, seed=cfg.seed)
     sac = dataclasses.replace(SACConfig(), initial_replay_size=256, warmup_transitions=500)
     protagonist = build_protagonist(env, locomotion, "scripted")
     adversary = build_adversary(env, "temperature_sac", sac)
     core = TwoAgentCore(protagonist, adversary, env)
     core.temperature = BenchmarkConfig().temperature
-    rows = []
-    for episode in tqdm(range(cfg.episodes), desc="benchmark adversary", disable=quiet):
-        r = core.run(n_episodes=1, learners=("adversary",), n_steps_per_fit=cfg.fit_every * env.k)[0]
-        rows.append({"episode": episode + 1, "adversary_return": round(r.adversary_return, 4),
-                     "collided": int(r.collided), "reached": int(r.reached),
-                     "protagonist_success": int(r.success)})
+    rows = train_adversary_against(core, cfg.episodes, cfg.fit_every, "benchmark adversary",
+                                   quiet)
     save_agent(output / "agent.msh", adversary)
     atomic_write_json(output / "config.json", {"env": to_dict(env_cfg), "sac": to_dict(sac),
                                                "temperature": core.temperature,

@@ -27,6 +27,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "train": ("launchers.train", "one adversarial training run (a method and a seed)"),
     "sweep": ("launchers.sweep", "methods x seeds, in local processes or as a SLURM array"),
     "evaluate": ("launchers.evaluate", "the benchmark of an experiment's finished runs"),
+    "best-response": ("launchers.best_response", "each protagonist against an adversary "
+                      "trained against it"),
     "table": ("results/make_table.py", "the robustness table from stored benchmark results"),
     "plots": ("results/make_plots.py", "the training plots from stored logs"),
     "compare": ("results/compare_learners.py", "two experiments' learning, seed by seed"),

@@ -1,0 +1,189 @@
+"""Best response (worst case) of a protagonist: an adversary trained against it alone.
+
+For one frozen protagonist (a trained run's, or a calibration protagonist), an adversary is
+trained on the benchmark room against it, as the benchmark adversary is trained against the
+scripted walker (:mod:`hiqarl.benchmark_adversary`: temperature 1e-3, Table 5's reward, one SAC
+step every 3 navigation steps), from scratch or starting from the fixed benchmark adversary
+(``start``). The protagonist acts with its mean action, as in the benchmark, and never learns.
+The best responder is then played against the protagonist on the fixed benchmark episodes
+(:func:`hiqarl.benchmark.evaluate_protagonist`). Its learning curve (adversary return per
+training episode) is kept, so that the training length can be read off where it plateaus
+(:func:`plateau_episode`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any, Iterator, Literal
+
+import numpy as np
+import torch
+from mushroom_rl.core import Agent
+
+from agents.locomotion_policy import LocomotionPolicy
+from agents.navigation_agents import build_adversary, build_protagonist
+from agents.sac_config import SACConfig
+from environments.navigation import Go1Navigation
+from foundation.atomic_io import atomic_write_json
+from foundation.checkpoint import load_saved_agent
+from foundation.config import require, to_dict
+from foundation.paths import repo_path, shown_path
+from hiqarl.benchmark import (CALIBRATION, BenchmarkConfig, benchmark_settings,
+                              evaluate_protagonist, load_adversary, success_rate)
+from hiqarl.stored_runs import CALIBRATION_DIR
+from hiqarl.benchmark_adversary import train_adversary_against, training_env
+from hiqarl.two_agent_core import TwoAgentCore
+
+
+@dataclasses.dataclass(frozen=True)
+class BestResponseConfig:
+    """How a best-response adversary is trained."""
+
+    episodes: int = 150
+    """Training episodes against the frozen protagonist (the benchmark adversary's length)."""
+    start: Literal["scratch", "benchmark"] = "scratch"
+    """``scratch``: a fresh SAC adversary; ``benchmark``: the fixed benchmark adversary, trained
+    further (its critics and memory are not kept with it, so they start afresh)."""
+    seed: int = 0
+    """Seed of the training environment, torch and numpy."""
+    episode_s: float = 12.0
+    """Training episode length in seconds (no termination on collision or reach)."""
+    fit_every: int = 3
+    """Navigation steps between fits (one SAC gradient step per fit)."""
+    sac: SACConfig = dataclasses.replace(SACConfig(), initial_replay_size=256,
+                                         warmup_transitions=500)
+    """The adversary's SAC (the benchmark adversary's settings)."""
+
+    def validate(self) -> None:
+        require(self.episodes >= 1, f"episodes={self.episodes} must be >= 1")
+        require(self.start in ("scratch", "benchmark"),
+                f"start={self.start!r} unknown; allowed: scratch, benchmark")
+        require(self.seed >= 0, f"seed={self.seed} must be a non-negative integer")
+        require(self.episode_s > 0, f"episode_s={self.episode_s} must be > 0")
+        require(self.fit_every >= 1, f"fit_every={self.fit_every} must be >= 1")
+
+
+def train_best_response(protagonist: Agent, cfg: BestResponseConfig,
+                        benchmark: BenchmarkConfig = BenchmarkConfig(),
+                        adversary_path=None, quiet: bool = True
+                        ) -> tuple[Agent, list[dict[str, Any]]]:
+    """The adversary trained against the frozen ``protagonist`` and its log (one row per
+    training episode). ``adversary_path``: the benchmark adversary to start from."""
+    cfg.validate()
+    torch.set_num_threads(1)
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    env = Go1Navigation(training_env(cfg.episode_s), n_envs=1, seed=cfg.seed)
+    if cfg.start == "benchmark":
+        adversary = _with_learner(load_adversary(adversary_path), env, cfg.sac)
+    else:
+        adversary = build_adversary(env, "temperature_sac", cfg.sac)
+    protagonist.deterministic = benchmark.deterministic
+    core = TwoAgentCore(protagonist, adversary, env)
+    core.temperature = benchmark.temperature
+    rows = train_adversary_against(core, cfg.episodes, cfg.fit_every, "best response", quiet)
+    return adversary, rows
+
+
+def _with_learner(saved: Agent, env: Go1Navigation, sac: SACConfig) -> Agent:
+    """A learning adversary whose policy starts as ``saved``'s (fresh critics and memory)."""
+    adversary = build_adversary(env, "temperature_sac", sac)
+    if type(saved.inner) is not type(adversary.inner):
+        raise ValueError(f"cannot continue a {type(saved.inner).__name__} adversary with the "
+                         f"{type(adversary.inner).__name__} learner")
+    weights, size = saved.inner.policy.get_weights(), adversary.inner.policy.get_weights().size
+    if weights.size != size:
+        raise ValueError(f"the saved adversary's policy has {weights.size} parameters, the "
+                         f"learner of sac.hidden={sac.hidden} {size}: give the saved "
+                         "adversary's network sizes")
+    adversary.inner.policy.set_weights(weights)
+    return adversary
+
+
+def best_response_outcome(protagonist: Agent, cfg: BestResponseConfig,
+                          benchmark: BenchmarkConfig = BenchmarkConfig(),
+                          adversary_path=None) -> dict[str, Any]:
+    """Train the best response, then play it against the protagonist on the fixed benchmark
+    episodes: the success rate, each episode and the best responder's learning curve."""
+    adversary, curve = train_best_response(protagonist, cfg, benchmark, adversary_path)
+    episodes = evaluate_protagonist(protagonist, adversary, benchmark)
+    return {"success_rate": success_rate(episodes), "episodes": episodes,
+            "learning_curve": curve, "plateau_episode": plateau_episode(
+                [r["adversary_return"] for r in curve])}
+
+
+def plateau_episode(returns: list[float], window: int = 20, tolerance: float = 0.05) -> int | None:
+    """The first training episode from which the moving average of the return (over
+    ``window`` episodes) stays within ``tolerance`` x its range of the final moving average;
+    None when the curve is shorter than two windows (too short to tell)."""
+    values = np.asarray(returns, dtype=float)
+    if values.size < 2 * window:
+        return None
+    smooth = np.convolve(values, np.ones(window) / window, mode="valid")
+    band = tolerance * max(float(np.ptp(smooth)), 1e-12)
+    outside = np.flatnonzero(np.abs(smooth - smooth[-1]) > band)
+    first = 0 if outside.size == 0 else int(outside[-1]) + 1
+    return first + window  # the episode (1-based) that completes the first window inside
+
+
+RESULT_FILE = "best_response.json"
+"""Where a run folder (or a calibration protagonist's folder) keeps its best-response outcome."""
+
+
+def _best_response_task(folder: Path, protagonist_source: str, cfg: BestResponseConfig,
+                        benchmark: BenchmarkConfig, adversary_path: Path,
+                        settings: dict[str, Any]) -> str:
+    """Train and play one protagonist's best response; write ``folder/best_response.json``."""
+    if protagonist_source.startswith(CALIBRATION_DIR + "-"):
+        env = Go1Navigation(benchmark.env, n_envs=1, seed=benchmark.seed)
+        name = protagonist_source.split("-", 1)[1]
+        locomotion = LocomotionPolicy.load(repo_path(settings["locomotion_policy"]))
+        protagonist = build_protagonist(env, locomotion, CALIBRATION[name])
+    else:
+        protagonist = load_saved_agent(folder, "protagonist")
+    out = best_response_outcome(protagonist, cfg, benchmark, adversary_path)
+    atomic_write_json(folder / RESULT_FILE, {"settings": settings, "protagonist": protagonist_source,
+                                             **out})
+    return (f"{folder}: success rate {out['success_rate']:.3f} against its best response over "
+            f"{len(out['episodes'])} episodes (plateau at episode {out['plateau_episode']})")
+
+
+def evaluate_best_responses(group: Path, methods: list[str], cfg: BestResponseConfig,
+                            benchmark: BenchmarkConfig, adversary_path: Path,
+                            locomotion_path: Path, calibration: bool = True,
+                            force: bool = False, jobs: int = 1) -> Iterator[str]:
+    """The best response of every finished run of ``group/<method>/seed-*`` (and of the
+    calibration protagonists), ``jobs`` at a time in separate processes; outcomes already
+    stored with these settings are kept. Yields one line per protagonist."""
+    settings = {"best_response": to_dict(cfg), **benchmark_settings(benchmark, adversary_path),
+                "locomotion_policy": shown_path(locomotion_path)}
+    todo = []
+    folders = [(run, method) for method in methods
+               for run in sorted((group / method).glob("seed-*"))]
+    if calibration:
+        folders += [(group / CALIBRATION_DIR / name, f"{CALIBRATION_DIR}-{name}")
+                    for name in CALIBRATION]
+    for folder, source in folders:
+        stored = folder / RESULT_FILE
+        if not source.startswith(CALIBRATION_DIR) and not (folder / "done.json").exists():
+            yield f"{folder}: not finished, skipped"
+        elif stored.exists() and not force and json.loads(stored.read_text()).get(
+                "settings") == settings:
+            yield f"{folder}: best response already evaluated"
+        else:
+            folder.mkdir(parents=True, exist_ok=True)
+            todo.append((folder, source))
+    if not todo:
+        return
+    args = [(folder, source, cfg, benchmark, adversary_path, settings) for folder, source in todo]
+    if jobs > 1 and len(todo) > 1:
+        with ProcessPoolExecutor(max_workers=jobs,
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            for future in [pool.submit(_best_response_task, *a) for a in args]:
+                yield future.result()
+    else:
+        for a in args:
+            yield _best_response_task(*a)

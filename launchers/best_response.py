@@ -1,0 +1,67 @@
+"""Best response (worst case): train an adversary against each frozen protagonist, then play it.
+
+    python launchers/best_response.py --experiment quick [--methods ...] [--episodes 150]
+        [--start scratch|benchmark] [--benchmark-episodes 100] [--jobs 2] [--no-calibration]
+        [--force]
+
+For each finished run folder results/runs/<experiment>/<method>/seed-<n>/ (and the calibration
+protagonists), trains an adversary against its kept protagonist on the benchmark room
+(:mod:`hiqarl.best_response`), plays it on the fixed benchmark episodes and writes
+``best_response.json`` (success rate, episodes, the best responder's learning curve and where
+it plateaus). Outcomes stored with the same settings are kept unless --force.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+from foundation.errors import ConfigError, HiqarlError
+from foundation.paths import PRETRAINED_DIR, RUNS_DIR
+from hiqarl.benchmark import BENCHMARK_ADVERSARY, BenchmarkConfig, load_adversary
+from hiqarl.best_response import BestResponseConfig, evaluate_best_responses
+from hiqarl.methods import METHODS
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--experiment", default="quick")
+    parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
+    parser.add_argument("--methods", nargs="+", default=list(METHODS))
+    parser.add_argument("--episodes", type=int, default=BestResponseConfig.episodes,
+                        help="training episodes of each best response")
+    parser.add_argument("--start", default=BestResponseConfig.start,
+                        help="scratch, or benchmark (from the fixed benchmark adversary)")
+    parser.add_argument("--benchmark-episodes", type=int, default=100)
+    parser.add_argument("--adversary", type=Path, default=BENCHMARK_ADVERSARY)
+    parser.add_argument("--locomotion", type=Path, default=PRETRAINED_DIR / "locomotion",
+                        help="the gait of the calibration protagonists")
+    parser.add_argument("--no-calibration", action="store_true")
+    parser.add_argument("--force", action="store_true")
+    parser.add_argument("--jobs", type=int, default=1)
+    args = parser.parse_args(argv)
+    try:
+        unknown = sorted(set(args.methods) - set(METHODS))
+        if unknown:
+            raise ConfigError(f"unknown method(s) {unknown}; allowed: {list(METHODS)}")
+        if args.jobs < 1:
+            raise ConfigError(f"--jobs {args.jobs} must be >= 1")
+        cfg = BestResponseConfig(episodes=args.episodes, start=args.start)
+        cfg.validate()
+        benchmark = dataclasses.replace(BenchmarkConfig(), episodes=args.benchmark_episodes)
+        benchmark.validate()
+        load_adversary(args.adversary)  # fail before any work
+        for line in evaluate_best_responses(args.runs_dir / args.experiment, args.methods, cfg,
+                                            benchmark, args.adversary, args.locomotion,
+                                            not args.no_calibration, args.force, args.jobs):
+            print(line)
+    except HiqarlError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,79 @@
+"""A best-response adversary learns against a frozen protagonist, which it leaves unchanged."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from agents.locomotion_policy import LocomotionPolicy
+from agents.navigation_agents import build_protagonist
+from agents.sac_config import SACConfig
+from environments.navigation import Go1Navigation
+from hiqarl.benchmark import BENCHMARK_ADVERSARY, BENCHMARK_ENV, BenchmarkConfig, load_adversary
+from hiqarl.best_response import (BestResponseConfig, best_response_outcome, plateau_episode,
+                                  train_best_response)
+
+SMALL = SACConfig(batch_size=8, initial_replay_size=8, warmup_transitions=8, hidden=(16,))
+SHORT = dataclasses.replace(BenchmarkConfig(), episodes=1,
+                            env=dataclasses.replace(BENCHMARK_ENV, episode_s=0.4))
+
+
+def frozen_protagonist(locomotion_dir):
+    env = Go1Navigation(SHORT.env, n_envs=1)
+    return build_protagonist(env, LocomotionPolicy.load(locomotion_dir), "sac", SMALL,
+                             with_temperature=True)
+
+
+def test_the_best_responder_learns_and_the_protagonist_does_not(locomotion_dir):
+    protagonist = frozen_protagonist(locomotion_dir)
+    weights, memory = protagonist.inner.policy.get_weights().copy(), protagonist.inner.replay_size
+    cfg = BestResponseConfig(episodes=3, episode_s=0.4, fit_every=1, sac=SMALL)
+    out = best_response_outcome(protagonist, cfg, SHORT)
+    assert np.array_equal(protagonist.inner.policy.get_weights(), weights)  # frozen
+    assert protagonist.inner.replay_size == memory == 0
+    assert len(out["learning_curve"]) == 3 and len(out["episodes"]) == 1
+    assert 0.0 <= out["success_rate"] <= 1.0 and out["plateau_episode"] is None  # too short
+
+
+def test_a_best_responder_can_start_from_the_benchmark_adversary(locomotion_dir):
+    protagonist = frozen_protagonist(locomotion_dir)
+    no_update = dataclasses.replace(SACConfig(), initial_replay_size=1000)  # never fits
+    with pytest.raises(ValueError, match="give the saved adversary's network sizes"):
+        train_best_response(protagonist, BestResponseConfig(episodes=1, start="benchmark",
+                                                            sac=SMALL), SHORT, BENCHMARK_ADVERSARY)
+    cfg = BestResponseConfig(episodes=1, episode_s=0.4, start="benchmark", sac=no_update)
+    adversary, curve = train_best_response(protagonist, cfg, SHORT, BENCHMARK_ADVERSARY)
+    saved = load_adversary(BENCHMARK_ADVERSARY)
+    assert np.array_equal(adversary.inner.policy.get_weights(), saved.inner.policy.get_weights())
+    assert adversary.inner.replay_size == 4 and len(curve) == 1  # 0.4 s: 4 decisions stored
+
+
+def test_plateau_episode_by_hand():
+    # returns 0 for 30 episodes, then 10: the first 10-episode window wholly at 10 is 31..40
+    assert plateau_episode([0.0] * 30 + [10.0] * 30, window=10) == 40
+    assert plateau_episode([1.0] * 25, window=20) is None  # shorter than two windows
+    with pytest.raises(ValueError, match="start='warm'"):
+        BestResponseConfig(start="warm").validate()
+
+
+def test_best_response_command_writes_each_runs_outcome_once(locomotion_dir, tmp_path, capsys):
+    import json
+
+    from launchers import best_response, train
+    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8,
+             "hidden": "(16,)", "compile": "false"}
+    overrides = [f"locomotion_policy={locomotion_dir}", "iterations=1", "env.episode_s=0.4",
+                 "schedule.temperatures_per_iteration=1"] + [
+        f"{a}.{k}={v}" for a in ("protagonist", "adversary") for k, v in small.items()]
+    assert train.main(["--method", "static", "--config", "quick", "--runs-dir", str(tmp_path),
+                       "--experiment", "exp", "--quiet", *overrides]) == 0
+    args = ["--experiment", "exp", "--runs-dir", str(tmp_path), "--methods", "static",
+            "--episodes", "1", "--benchmark-episodes", "1", "--no-calibration"]
+    assert best_response.main(args) == 0
+    stored = json.loads((tmp_path / "exp" / "static" / "seed-0" / "best_response.json")
+                        .read_text())
+    assert len(stored["episodes"]) == 1 and len(stored["learning_curve"]) == 1
+    assert stored["settings"]["best_response"]["episodes"] == 1
+    capsys.readouterr()
+    assert best_response.main(args) == 0
+    assert "best response already evaluated" in capsys.readouterr().out
+    assert best_response.main(args + ["--jobs", "0"]) == 2

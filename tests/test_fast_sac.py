@@ -280,3 +280,70 @@ def test_compiled_update_follows_the_eager_one(bf16):
     assert loaded.compile and "_compiled" not in loaded.__dict__
     loaded.fit([data[0]])
     assert set(loaded.__dict__["_compiled"]) == {"_actor_terms", "_critic_region"}
+
+
+def _copy_mlp_into_member(net: MLP, batched: BatchedMLP, member: int) -> None:
+    """Put an agents.networks.MLP's layers into one member of a BatchedMLP ((in, out) weights)."""
+    linears = [m for m in net.body if isinstance(m, torch.nn.Linear)] + [net.out]
+    with torch.no_grad():
+        for layer, linear in enumerate(linears):
+            batched.weights[layer][member].copy_(linear.weight.T)
+            batched.biases[layer][member, 0].copy_(linear.bias)
+
+
+@pytest.mark.parametrize("per_sample_temperature", [False, True])
+def test_fast_sac_fit_is_mushroom_sacs_fit(per_sample_temperature):
+    """From the same weights, replay memory, batch indices and noise, a fit of FastSAC moves
+    actor, temperature, critics and target critics where MushroomRL's SAC moves them."""
+    from agents.sac import build_stock_sac
+    obs, act = 5, 2
+    info = MDPInfo(Box(-np.inf * np.ones(obs), np.inf * np.ones(obs)),
+                   Box(-2 * np.ones(act), np.ones(act)), 0.9, 50)
+    cfg = SACConfig(hidden=(16, 16), batch_size=32, initial_replay_size=40, warmup_transitions=40,
+                    tau=0.5)  # a large Polyak step: the targets visibly move
+    torch.manual_seed(0)
+    stock = build_stock_sac(info, cfg, per_sample_temperature)
+    fast = FastSAC(info, cfg, per_sample_temperature=per_sample_temperature)
+    policy = stock.policy
+    _copy_mlp_into_member(policy._mu_approximator.model.network, fast.actor, 0)
+    _copy_mlp_into_member(policy._sigma_approximator.model.network, fast.actor, 1)
+    for i in range(2):
+        _copy_mlp_into_member(stock._critic_approximator.model[i].network, fast.critic, i)
+        _copy_mlp_into_member(stock._target_critic_approximator.model[i].network,
+                              fast.target_critic, i)
+    rng = np.random.default_rng(1)
+    data = []
+    for _ in range(60):
+        s, ss = rng.normal(size=obs), rng.normal(size=obs)
+        s[-1] = ss[-1] = rng.uniform(0.1, 1.0)  # a temperature slot, read when per sample
+        data.append((s, rng.uniform(-1, 1, act), float(rng.normal()), ss,
+                     bool(rng.random() < 0.2), False))
+    stock.store(data[:50])
+    fast.store(data[:50])
+    before = {k: torch.cat([p.detach().flatten().clone() for p in net.parameters()])
+              for k, net in (("actor", fast.actor), ("critic", fast.critic),
+                             ("target", fast.target_critic))}
+    for step in range(3):  # three fits, each storing one more transition first
+        np.random.seed(10 + step)
+        torch.manual_seed(20 + step)
+        stock.fit([data[50 + step]])
+        np.random.seed(10 + step)
+        torch.manual_seed(20 + step)
+        fast.fit([data[50 + step]])
+    flat = lambda ps: torch.cat([p.detach().flatten() for p in ps]).numpy()  # noqa: E731
+    mine = BatchedMLP(2, [obs, 16, 16, act])
+    _copy_mlp_into_member(policy._mu_approximator.model.network, mine, 0)
+    _copy_mlp_into_member(policy._sigma_approximator.model.network, mine, 1)
+    assert np.allclose(flat(fast.actor.parameters()), flat(mine.parameters()), atol=2e-6)
+    for net, approximator in ((fast.critic, stock._critic_approximator),
+                              (fast.target_critic, stock._target_critic_approximator)):
+        reference = BatchedMLP(2, [obs + act, 16, 16, 1])
+        for i in range(2):
+            _copy_mlp_into_member(approximator.model[i].network, reference, i)
+        assert np.allclose(flat(net.parameters()), flat(reference.parameters()), atol=2e-6)
+    for k, net in (("actor", fast.actor), ("critic", fast.critic), ("target", fast.target_critic)):
+        moved = (torch.cat([p.detach().flatten() for p in net.parameters()]) - before[k]).abs()
+        assert moved.max() > 1e-5, k  # each network learned in the three fits
+    if not per_sample_temperature:
+        assert fast.log_alpha.item() == pytest.approx(stock._log_alpha.item(), abs=1e-7)
+        assert fast.log_alpha.item() != 0.0  # the temperature learned

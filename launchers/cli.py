@@ -29,6 +29,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "evaluate": ("launchers.evaluate", "the benchmark of an experiment's finished runs"),
     "best-response": ("launchers.best_response", "each protagonist against an adversary "
                       "trained against it"),
+    "cross-play": ("launchers.cross_play", "each method's protagonists against the other "
+                   "methods' adversaries"),
     "table": ("results/make_table.py", "the robustness table from stored benchmark results"),
     "plots": ("results/make_plots.py", "the training plots from stored logs"),
     "compare": ("results/compare_learners.py", "two experiments' learning, seed by seed"),

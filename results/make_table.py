@@ -122,7 +122,19 @@ def summarise(group: Path) -> dict[str, dict]:
                                                                  len(result["episodes"])))}
     if calibration:  # the scripted protagonists: how hard this protocol is
         rows["calibration"] = calibration
+    cross = group / "cross_play.json"
+    if cross.exists():
+        stored = json.loads(cross.read_text())
+        rows["cross_play"] = {pm: {am: {**cell, "episodes": stored["settings"]["episodes"]}
+                                   for am, cell in by_a.items()}
+                              for pm, by_a in stored["table"].items()}
     return rows
+
+
+def cross_episodes(cross: dict[str, dict]) -> str:
+    """The episodes per pair of a cross-play table, as its heading says it."""
+    counts = {c["episodes"] for by_a in cross.values() for c in by_a.values()}
+    return f"{'/'.join(map(str, sorted(counts)))} episodes per pair, mean over seeds"
 
 
 def markdown(rows: dict[str, dict], experiment: str) -> str:
@@ -153,6 +165,18 @@ def markdown(rows: dict[str, dict], experiment: str) -> str:
                          + (" | ".join([f"{vs['welch']['p']:.2f}", f"{vs['permutation_p']:.2f}",
                                         f"{vs['probability_of_improvement']:.2f}"])
                             if vs else "- | - | -") + " |")
+    cross = rows.get("cross_play")
+    if cross:
+        adversaries = [m for m in METHOD_ORDER if any(m in by_a for by_a in cross.values())]
+        lines += ["", "Cross-play: success rate of each method's protagonists (rows) against "
+                  "other seeds' final training adversaries (columns), training room, "
+                  f"{cross_episodes(cross)}", "",
+                  "| Protagonist | " + " | ".join(LABELS[m] + " adversary" for m in adversaries)
+                  + " |", "|---" * (1 + len(adversaries)) + "|"]
+        for m in [m for m in METHOD_ORDER if m in cross]:
+            lines.append(f"| {LABELS[m]} | " + " | ".join(
+                f"{cross[m][a]['mean']:.2f} ({cross[m][a]['seeds']} seeds)" if a in cross[m]
+                else "-" for a in adversaries) + " |")
     lines += ["", "Benchmark episode outcomes, pooled over seeds (fraction of episodes)", "",
               "| Algorithm | " + " | ".join(OUTCOMES) + " |", "|---" * (1 + len(OUTCOMES)) + "|"]
     for m in METHOD_ORDER:

@@ -58,13 +58,31 @@ def check_one_config(group: Path, runs: list[Path]) -> None:
                                       f"from {seen[key][1]} in {key!r} (beyond method and seed)")
 
 
-def calibration_results(group: Path) -> dict[str, dict[str, Any]]:
-    """The stored benchmark outcomes of the experiment's calibration protagonists, by name."""
+def calibration_results(group: Path, runs: dict[str, list[Path]] | None = None,
+                        file: str = "benchmark.json") -> dict[str, dict[str, Any]]:
+    """The stored outcomes (``file``) of the experiment's calibration protagonists, by name.
+    With ``runs``, one evaluated with other settings than the runs' own ``file`` (apart from
+    the calibration's gait) is left out and named on stderr: a table or figure compares
+    protagonists on one protocol only."""
+    settings = set()
+    for run in [r for method_runs in (runs or {}).values() for r in method_runs]:
+        if (run / file).exists():
+            stored = json.loads((run / file).read_text()).get("settings")
+            if stored is not None:
+                settings.add(json.dumps(stored, sort_keys=True))
     out = {}
     for name in CALIBRATION_LABELS:
-        result = read_benchmark(group / CALIBRATION_DIR / name)
-        if result is not None:
-            out[name] = result
+        path = group / CALIBRATION_DIR / name / file
+        if not path.exists():
+            continue
+        result = json.loads(path.read_text())
+        own = dict(result.get("settings") or {})
+        own.pop("locomotion_policy", None)
+        if settings and json.dumps(own, sort_keys=True) not in settings:
+            print(f"leaving out the calibration protagonist {name}: evaluated with other "
+                  f"settings than the runs ({file})", file=sys.stderr)
+            continue
+        out[name] = result
     return out
 
 

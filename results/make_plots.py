@@ -5,11 +5,15 @@
 1. online success rate of RARL vs Hi-QARL against their own adversaries (Fig. F:exp_perf);
 2. the adversary's policy entropy, RARL vs Hi-QARL (Fig. F:exp_ent);
 3. Hi-QARL's mean sampled temperature (Fig. F:exp_temp);
-each against training iterations: the mean over seeds and a band of +- one standard deviation.
-Reads stored results only (each run's ``log.csv``).
+each against training iterations: the mean over seeds and a band of +- one standard deviation;
+and, where the runs were evaluated, 4. the success rate per method and protocol (the fixed
+benchmark, the best response): the mean over seeds with its 95 % t-interval and each seed as a
+dot, the calibration protagonists with their Wilson intervals (``success_by_protocol``).
+Reads stored results only (each run's ``log.csv``, ``benchmark.json``, ``best_response.json``).
 """
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -17,7 +21,9 @@ import numpy as np
 
 from foundation.atomic_io import atomic_write
 from foundation.errors import StoredRunsError
-from hiqarl.stored_runs import LABELS, experiment_arguments, read_log, run_folders
+from hiqarl.stored_runs import (CALIBRATION_LABELS, LABELS, calibration_results,
+                                experiment_arguments, read_log, run_folders)
+from hiqarl.success_statistics import t_interval, wilson_interval
 
 FIGURES = {
     "success_rate": ("online_success_rate", "online success rate", ("rarl", "hiqarl"), False),
@@ -73,12 +79,76 @@ def figure(group: Path, key: str, out_dir: Path) -> list[Path]:
     return paths
 
 
+PROTOCOLS = {"benchmark.json": "fixed benchmark", "best_response.json": "best response"}
+"""Each protocol's result file in a run folder, and its label."""
+
+
+def protocol_results(group: Path) -> dict[str, dict[str, list[float]]]:
+    """{protocol label: {method or calibration label: success rates (one per seed)}}."""
+    out: dict[str, dict[str, list[float]]] = {}
+    folders = run_folders(group)
+    for file, label in PROTOCOLS.items():
+        for method, runs in folders.items():
+            rates = [json.loads((r / file).read_text())["success_rate"] for r in runs
+                     if (r / file).exists()]
+            if rates:
+                out.setdefault(label, {})[LABELS[method]] = rates
+        for name, stored in calibration_results(group, folders, file).items():
+            out.setdefault(label, {})[CALIBRATION_LABELS[name]] = [stored["success_rate"],
+                                                                   len(stored["episodes"])]
+    return out
+
+
+def protocol_figure(group: Path, out_dir: Path) -> list[Path]:
+    """Figure 4 (see the module docstring); nothing when no run was evaluated."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    results = protocol_results(group)
+    if not results:
+        return []
+    entries = list(dict.fromkeys(k for by in results.values() for k in by))
+    fig, ax = plt.subplots(figsize=(1.2 + 1.1 * len(entries), 3.4))
+    width = 0.8 / len(results)
+    for j, (protocol, by_entry) in enumerate(results.items()):
+        for i, entry in enumerate(entries):
+            if entry not in by_entry:
+                continue
+            x = i - 0.4 + width * (j + 0.5)
+            values = by_entry[entry]
+            if entry in CALIBRATION_LABELS.values():  # (rate, episodes): a Wilson interval
+                rate, n = values
+                low, high = wilson_interval(int(round(rate * n)), int(n))
+            else:
+                rate = float(np.mean(values))
+                low, high = t_interval(values) or (rate, rate)
+                ax.plot([x] * len(values), values, ".", color="k", ms=3, zorder=3)
+            ax.bar(x, rate, width * 0.9, color=f"C{j}", label=protocol if i == next(
+                k for k, e in enumerate(entries) if e in by_entry) else None)
+            ax.errorbar(x, rate, [[rate - low], [high - rate]], color="k", capsize=3, lw=1)
+    ax.set_xticks(range(len(entries)), [e.replace(" (", "\n(") for e in entries], fontsize=7)
+    ax.set_ylabel("success rate")
+    ax.set_ylim(0, 1)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    paths = []
+    for ext in ("png", "pdf"):
+        path = out_dir / f"success_by_protocol.{ext}"
+        atomic_write(path, lambda tmp, e=ext: fig.savefig(tmp, format=e, dpi=130))
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
 def main(argv: list[str] | None = None) -> int:
     group, experiment, out = experiment_arguments(__doc__, argv)
     try:
         for key in FIGURES:
             for path in figure(group, key, out):
                 print(f"wrote {path}")
+        for path in protocol_figure(group, out):
+            print(f"wrote {path}")
     except StoredRunsError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

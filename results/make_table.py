@@ -105,16 +105,7 @@ def summarise(group: Path) -> dict[str, dict]:
         raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)")
     seed_statistics(rows)
     calibration = {}
-    run_settings = {json.dumps(b.get("settings"), sort_keys=True)
-                    for runs in run_folders(group).values() for b in map(read_benchmark, runs)
-                    if b is not None and b.get("settings") is not None}
-    for name, result in calibration_results(group).items():
-        settings = dict(result.get("settings") or {})
-        settings.pop("locomotion_policy", None)
-        if run_settings and json.dumps(settings, sort_keys=True) not in run_settings:
-            print(f"leaving out the calibration protagonist {name}: evaluated with other "
-                  "benchmark settings than the runs", file=sys.stderr)
-            continue
+    for name, result in calibration_results(group, run_folders(group)).items():
         successes = int(round(result["success_rate"] * len(result["episodes"])))
         calibration[name] = {"success_rate": result["success_rate"],
                              "episodes": len(result["episodes"]),

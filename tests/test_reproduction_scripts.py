@@ -340,3 +340,25 @@ def test_calibration_of_other_benchmark_settings_is_left_out(tmp_path, capsys):
     table = (tmp_path / "out" / "table.md").read_text()
     assert "Straight walker (scripted)" in table and "Swerver" not in table
     assert "leaving out the calibration protagonist swerve" in capsys.readouterr().err
+
+
+def test_success_by_protocol_figure(tmp_path):
+    group = make_results(tmp_path, {"hiqarl": [0.2, 0.4], "rarl": [0.1, 0.1]})
+    for seed, rate in enumerate((0.0, 0.1)):
+        (group / "hiqarl" / f"seed-{seed}" / "best_response.json").write_text(
+            json.dumps({"success_rate": rate, "episodes": episodes(rate)}))
+    (group / "calibration" / "swerve").mkdir(parents=True)
+    (group / "calibration" / "swerve" / "benchmark.json").write_text(
+        json.dumps({"success_rate": 0.6, "episodes": episodes(0.6)}))
+    ns = script("make_plots.py")
+    results = ns["protocol_results"](group)
+    assert results == {"fixed benchmark": {"RARL": [0.1, 0.1], "Hi-QARL (ours)": [0.2, 0.4],
+                                           "Swerver (scripted)": [0.6, 10]},
+                       "best response": {"Hi-QARL (ours)": [0.0, 0.1]}}
+    paths = ns["protocol_figure"](group, tmp_path / "fig")
+    assert [p.name for p in paths] == ["success_by_protocol.png", "success_by_protocol.pdf"]
+    assert all(p.stat().st_size > 1000 for p in paths)
+    empty = make_results(tmp_path / "other", {"rarl": [0.1]})
+    for run in empty.glob("*/seed-*"):
+        (run / "benchmark.json").unlink()
+    assert ns["protocol_figure"](empty, tmp_path / "fig2") == []  # nothing evaluated: no figure

@@ -46,8 +46,9 @@ protagonist policy of :func:`agents.navigation_agents.build_protagonist` each on
 class BenchmarkConfig:
     """How protagonists are evaluated."""
 
-    episodes: int = 50
-    """Episodes per trained protagonist."""
+    episodes: int = 100
+    """Episodes per trained protagonist (100: a seed's Wilson interval about +-0.1 wide at
+    the success rates seen)."""
     seed: int = 20260
     """Fixed evaluation seed: the same layouts, starts and targets for every run."""
     temperature: float = 1e-3

@@ -25,9 +25,9 @@ from agents.sac_config import SACConfig
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write, atomic_write_json
-from foundation.checkpoint import save_agent
+from foundation.checkpoint import load_saved_agent, save_agent
 from foundation.config import require, to_dict
-from hiqarl.benchmark import BENCHMARK_ENV, BenchmarkConfig
+from hiqarl.benchmark import BENCHMARK_ENV, CALIBRATION, BenchmarkConfig
 from hiqarl.two_agent_core import TwoAgentCore
 
 
@@ -43,9 +43,19 @@ class BenchmarkAdversaryConfig:
     """Episode length in seconds (no termination on collision or reach while training)."""
     fit_every: int = 3
     """Navigation steps between fits (one SAC gradient step per fit)."""
+    pool: tuple[str, ...] = ("straight",)
+    """The protagonists it trains against, in turn, one episode each: calibration protagonists
+    by name (``straight``, ``swerve``) and run folders whose kept protagonist joins (runs of
+    seeds set aside for this, which no reported table holds). The default is the shipped
+    adversary's: the straight walker alone."""
 
     def validate(self) -> None:
         require(self.episodes >= 1, f"episodes={self.episodes} must be >= 1")
+        require(len(self.pool) >= 1, "pool must name at least one protagonist")
+        for member in self.pool:
+            require(member in CALIBRATION or (Path(member) / "done.json").is_file(),
+                    f"pool member {member!r} is neither a calibration protagonist "
+                    f"({', '.join(CALIBRATION)}) nor a finished run folder")
         require(self.seed >= 0, f"seed={self.seed} must be a non-negative integer")
         require(self.episode_s > 0, f"episode_s={self.episode_s} must be > 0")
         require(self.fit_every >= 1, f"fit_every={self.fit_every} must be >= 1")
@@ -58,26 +68,42 @@ def training_env(episode_s: float) -> NavigationEnvConfig:
                                terminate_on_reach=False, episode_s=episode_s)
 
 
-def train_adversary_against(core: TwoAgentCore, episodes: int, fit_every: int,
-                            desc: str = "adversary", quiet: bool = False
-                            ) -> list[dict[str, Any]]:
-    """Fit the core's adversary, and only it, for ``episodes`` episodes (one SAC step every
-    ``fit_every`` navigation steps); the protagonist acts and never learns. One log row per
-    episode."""
+def train_adversary_against(core: TwoAgentCore | list[TwoAgentCore], episodes: int,
+                            fit_every: int, desc: str = "adversary", quiet: bool = False,
+                            names: list[str] | None = None) -> list[dict[str, Any]]:
+    """Fit the adversary, and only it, for ``episodes`` episodes (one SAC step every
+    ``fit_every`` navigation steps); the protagonists act and never learn. With several cores
+    (one per protagonist, the same adversary and environment), episode i is played by core
+    i mod n. One log row per episode."""
+    cores = core if isinstance(core, list) else [core]
     rows = []
     for episode in tqdm(range(episodes), desc=desc, disable=quiet):
-        r = core.run(n_episodes=1, learners=("adversary",),
-                     n_steps_per_fit=fit_every * core.mdp.k)[0]
-        rows.append({"episode": episode + 1, "adversary_return": round(r.adversary_return, 4),
-                     "collided": int(r.collided), "reached": int(r.reached),
-                     "protagonist_success": int(r.success)})
+        i = episode % len(cores)
+        r = cores[i].run(n_episodes=1, learners=("adversary",),
+                         n_steps_per_fit=fit_every * cores[i].mdp.k)[0]
+        row = {"episode": episode + 1, "adversary_return": round(r.adversary_return, 4),
+               "collided": int(r.collided), "reached": int(r.reached),
+               "protagonist_success": int(r.success)}
+        if names is not None:
+            row["protagonist"] = names[i]
+        rows.append(row)
     return rows
+
+
+def pool_protagonist(member: str, env: Go1Navigation, locomotion: LocomotionPolicy):
+    """A pool member as an acting protagonist (mean actions, as evaluated)."""
+    if member in CALIBRATION:
+        return build_protagonist(env, locomotion, CALIBRATION[member])
+    protagonist = load_saved_agent(Path(member), "protagonist")
+    protagonist.deterministic = True
+    return protagonist
 
 
 def train_benchmark_adversary(cfg: BenchmarkAdversaryConfig, locomotion: LocomotionPolicy,
                               output: Path, quiet: bool = False) -> list[dict[str, Any]]:
-    """Train the adversary and write ``agent.msh``, ``config.json`` and ``train_log.csv`` into
-    ``output``; returns the log rows (one per episode)."""
+    """Train the adversary against ``cfg.pool`` in turn and write ``agent.msh``,
+    ``config.json`` (with where its return plateaus) and ``train_log.csv`` into ``output``;
+    returns the log rows (one per episode)."""
     cfg.validate()
     torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     torch.manual_seed(cfg.seed)
@@ -85,19 +111,38 @@ def train_benchmark_adversary(cfg: BenchmarkAdversaryConfig, locomotion: Locomot
     env_cfg = training_env(cfg.episode_s)
     env = Go1Navigation(env_cfg, n_envs=1, seed=cfg.seed)
     sac = dataclasses.replace(SACConfig(), initial_replay_size=256, warmup_transitions=500)
-    protagonist = build_protagonist(env, locomotion, "scripted")
+    protagonists = [pool_protagonist(m, env, locomotion) for m in cfg.pool]
     adversary = build_adversary(env, "temperature_sac", sac)
-    core = TwoAgentCore(protagonist, adversary, env)
-    core.temperature = BenchmarkConfig().temperature
-    rows = train_adversary_against(core, cfg.episodes, cfg.fit_every, "benchmark adversary",
-                                   quiet)
+    cores = [TwoAgentCore(p, adversary, env) for p in protagonists]
+    for core in cores:
+        core.temperature = BenchmarkConfig().temperature
+    names = list(cfg.pool) if len(cfg.pool) > 1 else None
+    rows = train_adversary_against(cores, cfg.episodes, cfg.fit_every, "benchmark adversary",
+                                   quiet, names)
     save_agent(output / "agent.msh", adversary)
-    atomic_write_json(output / "config.json", {"env": to_dict(env_cfg), "sac": to_dict(sac),
-                                               "temperature": core.temperature,
-                                               "episodes": cfg.episodes, "seed": cfg.seed,
-                                               "reference_protagonist": "scripted go-to-target"})
+    atomic_write_json(output / "config.json", {
+        "env": to_dict(env_cfg), "sac": to_dict(sac), "temperature": cores[0].temperature,
+        "episodes": cfg.episodes, "seed": cfg.seed,
+        "reference_protagonist": ("scripted go-to-target" if cfg.pool == ("straight",)
+                                  else list(cfg.pool)),
+        "plateau_episode": plateau_episode([r["adversary_return"] for r in rows])})
     atomic_write(output / "train_log.csv", _csv_writer(rows))
     return rows
+
+
+def plateau_episode(returns: list[float], window: int = 20,
+                    tolerance: float = 0.05) -> int | None:
+    """The first training episode from which the moving average of the return (over
+    ``window`` episodes) stays within ``tolerance`` x its range of the final moving average;
+    None when the curve is shorter than two windows (too short to tell)."""
+    values = np.asarray(returns, dtype=float)
+    if values.size < 2 * window:
+        return None
+    smooth = np.convolve(values, np.ones(window) / window, mode="valid")
+    band = tolerance * max(float(np.ptp(smooth)), 1e-12)
+    outside = np.flatnonzero(np.abs(smooth - smooth[-1]) > band)
+    first = 0 if outside.size == 0 else int(outside[-1]) + 1
+    return first + window  # the episode (1-based) that completes the first window inside
 
 
 def _csv_writer(rows: list[dict[str, Any]]) -> Callable[[str], None]:

@@ -34,7 +34,7 @@ from foundation.paths import repo_path, shown_path
 from hiqarl.benchmark import (CALIBRATION, BenchmarkConfig, benchmark_settings,
                               evaluate_protagonist, load_adversary, success_rate)
 from hiqarl.stored_runs import CALIBRATION_DIR
-from hiqarl.benchmark_adversary import train_adversary_against, training_env
+from hiqarl.benchmark_adversary import plateau_episode, train_adversary_against, training_env
 from hiqarl.two_agent_core import TwoAgentCore
 
 
@@ -113,20 +113,6 @@ def best_response_outcome(protagonist: Agent, cfg: BestResponseConfig,
     return {"success_rate": success_rate(episodes), "episodes": episodes,
             "learning_curve": curve, "plateau_episode": plateau_episode(
                 [r["adversary_return"] for r in curve])}
-
-
-def plateau_episode(returns: list[float], window: int = 20, tolerance: float = 0.05) -> int | None:
-    """The first training episode from which the moving average of the return (over
-    ``window`` episodes) stays within ``tolerance`` x its range of the final moving average;
-    None when the curve is shorter than two windows (too short to tell)."""
-    values = np.asarray(returns, dtype=float)
-    if values.size < 2 * window:
-        return None
-    smooth = np.convolve(values, np.ones(window) / window, mode="valid")
-    band = tolerance * max(float(np.ptp(smooth)), 1e-12)
-    outside = np.flatnonzero(np.abs(smooth - smooth[-1]) > band)
-    first = 0 if outside.size == 0 else int(outside[-1]) + 1
-    return first + window  # the episode (1-based) that completes the first window inside
 
 
 RESULT_FILE = "best_response.json"

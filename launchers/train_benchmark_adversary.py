@@ -1,7 +1,11 @@
-"""Train the benchmark adversary: a highly rational obstacle, trained against a reference walker.
+"""Train the benchmark adversary: a highly rational obstacle, trained against a reference walker
+(the shipped one) or a pool of protagonists that belong to no reported run.
 
     python launchers/train_benchmark_adversary.py --episodes 150 --seed 0 \
         --output results/pretrained/benchmark_adversary
+    python launchers/train_benchmark_adversary.py --episodes 600 --pool straight swerve \
+        results/runs/pool/hiqarl/seed-100 results/runs/pool/rarl/seed-100 \
+        --output results/pretrained/benchmark_adversary_v2
 
 How it is trained: :mod:`hiqarl.benchmark_adversary`. Writes ``agent.msh``, ``config.json``,
 ``train_log.csv`` and ``COMMAND`` into the output folder.
@@ -31,10 +35,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episode-s", type=float, default=BenchmarkAdversaryConfig.episode_s)
     parser.add_argument("--locomotion", default=str(PRETRAINED_DIR / "locomotion"))
     parser.add_argument("--output", type=Path, default=BENCHMARK_ADVERSARY)
+    parser.add_argument("--pool", nargs="+", default=list(BenchmarkAdversaryConfig.pool),
+                        help="protagonists trained against in turn: straight, swerve and run "
+                             "folders of seeds no reported table holds")
     args = parser.parse_args(argv)
     try:
         cfg = BenchmarkAdversaryConfig(episodes=args.episodes, seed=args.seed,
-                                       episode_s=args.episode_s)
+                                       episode_s=args.episode_s, pool=tuple(args.pool))
         cfg.validate()
         locomotion = LocomotionPolicy.load(args.locomotion)
     except HiqarlError as err:

@@ -9,8 +9,8 @@ from agents.navigation_agents import build_protagonist
 from agents.sac_config import SACConfig
 from environments.navigation import Go1Navigation
 from hiqarl.benchmark import BENCHMARK_ADVERSARY, BENCHMARK_ENV, BenchmarkConfig, load_adversary
-from hiqarl.best_response import (BestResponseConfig, best_response_outcome, plateau_episode,
-                                  train_best_response)
+from hiqarl.benchmark_adversary import plateau_episode
+from hiqarl.best_response import BestResponseConfig, best_response_outcome, train_best_response
 
 SMALL = SACConfig(batch_size=8, initial_replay_size=8, warmup_transitions=8, hidden=(16,))
 SHORT = dataclasses.replace(BenchmarkConfig(), episodes=1,
@@ -77,3 +77,22 @@ def test_best_response_command_writes_each_runs_outcome_once(locomotion_dir, tmp
     assert best_response.main(args) == 0
     assert "best response already evaluated" in capsys.readouterr().out
     assert best_response.main(args + ["--jobs", "0"]) == 2
+
+
+def test_a_benchmark_adversary_trains_against_a_pool_in_turn(tmp_path):
+    import csv
+    import json
+
+    from hiqarl.benchmark_adversary import BenchmarkAdversaryConfig, train_benchmark_adversary
+    locomotion = LocomotionPolicy.load(BENCHMARK_ADVERSARY.parent / "locomotion")
+    cfg = BenchmarkAdversaryConfig(episodes=3, episode_s=0.4, pool=("straight", "swerve"))
+    rows = train_benchmark_adversary(cfg, locomotion, tmp_path, quiet=True)
+    assert [r["protagonist"] for r in rows] == ["straight", "swerve", "straight"]
+    with open(tmp_path / "train_log.csv") as fh:
+        assert [r["protagonist"] for r in csv.DictReader(fh)] == ["straight", "swerve", "straight"]
+    stored = json.loads((tmp_path / "config.json").read_text())
+    assert stored["reference_protagonist"] == ["straight", "swerve"]
+    assert stored["plateau_episode"] is None  # 3 episodes: too short to tell
+    assert type(load_adversary(tmp_path).inner).__name__ == "TemperatureSAC"  # loadable
+    with pytest.raises(ValueError, match="pool member 'zigzag' is neither"):
+        BenchmarkAdversaryConfig(pool=("zigzag",)).validate()

@@ -1,5 +1,9 @@
-"""Test set-up: the Go1 model comes from ../shared/menagerie when MENAGERIE_ROOT is not set."""
+"""Test set-up: the Go1 model comes from ../shared/menagerie when MENAGERIE_ROOT is not set;
+MuJoCo renders offscreen through EGL unless MUJOCO_GL says otherwise (it reads the variable when
+first imported, so it is set here, before any test module imports it)."""
 import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 import pytest
 import torch

@@ -84,9 +84,8 @@ def test_sigterm_to_a_sweep_stops_its_children(tmp_path):
     """)
     sweep = subprocess.Popen([sys.executable, "-c", script], cwd=REPO_ROOT,
                              stdout=subprocess.PIPE, text=True)
-    for _ in range(200):
-        if marker.exists() and marker.read_text():
-            break
+    deadline = time.monotonic() + 120  # two interpreters start first: slow on a loaded machine
+    while not (marker.exists() and marker.read_text()) and time.monotonic() < deadline:
         time.sleep(0.05)
     pid = int(marker.read_text())
     sweep.terminate()

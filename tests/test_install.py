@@ -13,6 +13,8 @@ from foundation.paths import REPO_ROOT
 def installed(tmp_path_factory):
     """The package as pip installs it, into a folder outside the clone (no dependencies: the
     test's own environment provides them)."""
+    pytest.importorskip("setuptools", reason="building the package offline needs setuptools in "
+                        "the test environment")
     site = tmp_path_factory.mktemp("installed") / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
                     "--no-build-isolation", "--no-compile", "--target", str(site), str(REPO_ROOT)],

@@ -182,7 +182,7 @@ class Go1Navigation(Go1Locomotion):
         cfg = self.nav_cfg
         terms = np.stack(list(navigation_terms(state, cfg, 1.0 / self.k).values()), axis=1)
         reward = terms.sum(axis=1)
-        distance = np.linalg.norm(self.target - state.position, axis=1)
+        distance = state.distance
         reached = distance <= cfg.reach_radius
         collided = state.hit_obstacle | state.hit_wall
         self.reached_ever |= reached
@@ -191,8 +191,8 @@ class Go1Navigation(Go1Locomotion):
         absorbing = (fell | (cfg.terminate_on_collision & collided)
                      | (cfg.terminate_on_reach & reached))
         timeout = (self.episode_steps >= cfg.horizon) & ~absorbing
-        self._frames = np.roll(self._frames, 1, axis=1)
-        self._frames[:, 0] = self._frame(yaw)
+        self._frames[:, 1:] = self._frames[:, :-1]  # np.roll's result, in place (the wrapped
+        self._frames[:, 0] = self._frame(yaw)       # oldest frame is overwritten here)
         record = NavigationStep(
             reached=reached, hit_obstacle=state.hit_obstacle,
             hit_moving_obstacle=self._sensors[:, self._hit_obstacle_adr[0]] > 0,
@@ -206,10 +206,13 @@ class Go1Navigation(Go1Locomotion):
     def _nav_state(self, yaw: np.ndarray) -> NavState:
         qpos = self._qpos
         hits = self._sensors[:, self._hit_obstacle_adr] > 0
+        position = qpos[:, 0:2].copy()
+        to_target = self.target - position  # once per step: the rewards' and the outcome's
         return NavState(
-            position=qpos[:, 0:2].copy(), yaw=yaw, velocity=self._qvel[:, 0:2].copy(),
+            position=position, yaw=yaw, velocity=self._qvel[:, 0:2].copy(),
             target=self.target, obstacle_y=self.obstacle_y, hit_obstacle=hits.any(axis=1),
-            hit_wall=self._sensors[:, self._hit_wall_adr] > 0)
+            hit_wall=self._sensors[:, self._hit_wall_adr] > 0, to_target=to_target,
+            distance=np.linalg.norm(to_target, axis=1))
 
     def obstacle_boxes(self) -> list[list[Box2D]]:
         """Per environment: the moving obstacle's box, then the static boxes."""

@@ -24,6 +24,16 @@ class NavState:
     obstacle_y: np.ndarray    # (N,) moving obstacle centre y
     hit_obstacle: np.ndarray  # (N,) bool: robot-obstacle contact this step
     hit_wall: np.ndarray      # (N,) bool: robot-wall contact this step
+    to_target: np.ndarray | None = None  # (N, 2) target - position, when the caller has it
+    distance: np.ndarray | None = None   # (N,) its norm, likewise
+
+
+def _to_target(s: NavState) -> np.ndarray:
+    return s.target - s.position if s.to_target is None else s.to_target
+
+
+def _distance(s: NavState) -> np.ndarray:
+    return np.linalg.norm(_to_target(s), axis=1) if s.distance is None else s.distance
 
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
@@ -31,19 +41,18 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
 
 
 def moving_to_target(s: NavState, cfg: NavigationEnvConfig) -> np.ndarray:
-    to_target = s.target - s.position
-    unit = to_target / np.maximum(np.linalg.norm(to_target, axis=1, keepdims=True), 1e-9)
+    unit = _to_target(s) / np.maximum(_distance(s)[:, None], 1e-9)
     return np.sum(unit * s.velocity, axis=1)
 
 
 def heading(s: NavState, cfg: NavigationEnvConfig) -> np.ndarray:
-    to_target = s.target - s.position
+    to_target = _to_target(s)
     bearing = np.arctan2(to_target[:, 1], to_target[:, 0])
     return np.exp(-np.abs(wrap_angle(s.yaw - bearing)))
 
 
 def reach_target(s: NavState, cfg: NavigationEnvConfig) -> np.ndarray:
-    return (np.linalg.norm(s.target - s.position, axis=1) <= cfg.reach_radius).astype(np.float64)
+    return (_distance(s) <= cfg.reach_radius).astype(np.float64)
 
 
 def collision(s: NavState, cfg: NavigationEnvConfig) -> np.ndarray:
@@ -51,7 +60,7 @@ def collision(s: NavState, cfg: NavigationEnvConfig) -> np.ndarray:
 
 
 def stall(s: NavState, cfg: NavigationEnvConfig) -> np.ndarray:
-    far = np.linalg.norm(s.target - s.position, axis=1) > cfg.reach_radius
+    far = _distance(s) > cfg.reach_radius
     slow = np.linalg.norm(s.velocity, axis=1) < cfg.stall_speed
     return (far & slow).astype(np.float64)
 

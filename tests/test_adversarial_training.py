@@ -140,3 +140,21 @@ def test_bad_input(locomotion_dir, tmp_path):
     assert AdversarialTrainer(override(cfg, {"spdl.init_rate": 7.0}), tmp_path).finished
     with pytest.raises(ConfigError, match="protagonist.batch_size: 8 -> 16"):
         AdversarialTrainer(override(cfg, {"protagonist.batch_size": 16}), tmp_path)
+
+
+def test_a_stored_config_without_a_learner_is_a_stock_sac_run(tmp_path):
+    import json
+
+    from agents.sac_config import SACConfig
+    from foundation.config import from_dict, to_dict
+    assert from_dict(SACConfig, {}).learner == "stock"  # stored before the field existed
+    assert from_dict(SACConfig, {"learner": "fast"}).learner == "fast"
+    stored = to_dict(AdversarialTrainConfig(method="rarl"))
+    for role in ("protagonist", "adversary"):
+        del stored[role]["learner"]
+    (tmp_path / "config.json").write_text(json.dumps(stored))
+    fast = override(AdversarialTrainConfig(method="rarl"),
+                    {"protagonist.learner": "fast", "adversary.learner": "fast"})
+    with pytest.raises(ConfigError, match="protagonist.learner: 'stock' -> 'fast'"):
+        AdversarialTrainer(fast, tmp_path)
+    AdversarialTrainer(AdversarialTrainConfig(method="rarl"), tmp_path)  # the same config

@@ -43,6 +43,19 @@ def curves(runs: list[Path], key: str) -> tuple[np.ndarray, np.ndarray]:
             np.array([[row[key] for row in log[:n]] for log in logs]))
 
 
+def save_figure(fig, out_dir: Path, name: str) -> list[Path]:
+    """Write ``fig`` as ``name``.png and .pdf (each atomically), close it, return the paths."""
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    paths = []
+    for ext in ("png", "pdf"):
+        path = out_dir / f"{name}.{ext}"
+        atomic_write(path, lambda tmp, e=ext: fig.savefig(tmp, format=e, dpi=130))
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
 def figure(group: Path, key: str, out_dir: Path) -> list[Path]:
     import matplotlib
     matplotlib.use("Agg")
@@ -69,14 +82,7 @@ def figure(group: Path, key: str, out_dir: Path) -> list[Path]:
     ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    paths = []
-    for ext in ("png", "pdf"):
-        path = out_dir / f"{name}.{ext}"
-        atomic_write(path, lambda tmp, e=ext: fig.savefig(tmp, format=e, dpi=130))
-        paths.append(path)
-    plt.close(fig)
-    return paths
+    return save_figure(fig, out_dir, name)
 
 
 PROTOCOLS = {"benchmark.json": "fixed benchmark", "best_response.json": "best response"}
@@ -131,14 +137,7 @@ def protocol_figure(group: Path, out_dir: Path) -> list[Path]:
     ax.set_ylim(0, 1)
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    paths = []
-    for ext in ("png", "pdf"):
-        path = out_dir / f"success_by_protocol.{ext}"
-        atomic_write(path, lambda tmp, e=ext: fig.savefig(tmp, format=e, dpi=130))
-        paths.append(path)
-    plt.close(fig)
-    return paths
+    return save_figure(fig, out_dir, "success_by_protocol")
 
 
 def main(argv: list[str] | None = None) -> int:

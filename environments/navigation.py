@@ -11,8 +11,9 @@ Observation, three blocks (slices :attr:`loco_slice`, :attr:`nav_slice`, :attr:`
   * locomotion (57): as :class:`Go1Locomotion`; its command slot is zero here and is filled by the
     hierarchical agent with the command it sends;
   * navigation (history x 11): per frame, current first, frames one navigation step apart:
-    trunk x, y, cos yaw, sin yaw, body-frame velocity vx, vy, yaw rate, target position in the
-    body frame (2), vector to the closest point of the nearest obstacle box in the body frame (2);
+    trunk x, y (in the frame ``position_frame`` names), cos yaw, sin yaw, body-frame velocity
+    vx, vy, yaw rate, target position in the body frame (2), vector to the closest point of the
+    nearest obstacle box in the body frame (2);
   * adversary (6): robot position relative to the obstacle (2), obstacle y and y-velocity, target
     position relative to the obstacle (2).
 
@@ -102,6 +103,7 @@ class Go1Navigation(Go1Locomotion):
                                            for i in range(1 + layout.max_static)])
         self._hit_wall_adr = int(m.sensor("hit_wall").adr[0])
         self.target = np.zeros((n, 2))
+        self.start_xy = np.zeros((n, 2))
         self.obstacle_y = np.zeros(n)
         self.obstacle_v = np.zeros(n)
         self.static_xy = np.zeros((n, layout.n_static, 2))
@@ -124,7 +126,7 @@ class Go1Navigation(Go1Locomotion):
         for i in idx:
             x, y = layout.start.sample(rng)
             yaw = rng.uniform(*layout.start_yaw)
-            self._qpos[i, 0:2] = (x, y)
+            self._qpos[i, 0:2] = self.start_xy[i] = (x, y)
             self._qpos[i, 3:7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
             self.target[i] = layout.target.sample(rng)
             self.obstacle_y[i] = rng.uniform(*layout.moving_obstacle_y)
@@ -250,15 +252,27 @@ class Go1Navigation(Go1Locomotion):
                                              + [layout.static_half[:2]] * layout.n_static)
         return halves
 
+    def observed_position(self, position: np.ndarray) -> np.ndarray:
+        """The trunk position as the navigation frame holds it (``position_frame``)."""
+        frame = self.nav_cfg.position_frame
+        if frame == "room":  # the walls at +-1 whatever the room's size
+            room = self.layout.room
+            centre = np.array([(room.x0 + room.x1) / 2, (room.y0 + room.y1) / 2])
+            half = np.array([(room.x1 - room.x0) / 2, (room.y1 - room.y0) / 2])
+            return (position - centre) / half
+        if frame == "start":
+            return position - self.start_xy
+        return position.copy()
+
     def _frame(self, yaw: np.ndarray | None = None) -> np.ndarray:
         position = self._qpos[:, 0:2]
         yaw = _yaw(self._qpos[:, 3:7]) if yaw is None else yaw
         c, s = np.cos(yaw), np.sin(yaw)
         to_body = lambda v: np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], 1)
         return np.concatenate([
-            position, c[:, None], s[:, None], self._lin_vel[:, :2], self._ang_vel[:, 2:3],
-            to_body(self.target - position), to_body(self.nearest_obstacle_vector(position))],
-            axis=1)
+            self.observed_position(position), c[:, None], s[:, None], self._lin_vel[:, :2],
+            self._ang_vel[:, 2:3], to_body(self.target - position),
+            to_body(self.nearest_obstacle_vector(position))], axis=1)
 
     def _observe(self) -> np.ndarray:
         loco = super()._observe()

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import ClassVar
 
 from environments.locomotion_config import CommandRange, LocomotionEnvConfig, RandomizationConfig
 from environments.navigation_layouts import LAYOUTS
@@ -10,6 +11,9 @@ from environments.navigation_layouts import LAYOUTS
 COMMAND_RATE_LIMIT = (2.0, 2.0, 4.0)
 """The default rate limit between the levels: vx, vy in m/s^2, wz in rad/s^2."""
 from foundation.config import require
+
+POSITION_FRAMES = ("world", "room", "start")
+"""Allowed :attr:`NavigationEnvConfig.position_frame` values."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,6 +40,9 @@ class NavigationRewardScales:
 class NavigationEnvConfig:
     """The Go1 navigation task with a moving adversarial obstacle."""
 
+    STORED_WITHOUT: ClassVar[dict[str, str]] = {"position_frame": "world"}
+    """Runs stored before ``position_frame`` existed observed world positions."""
+
     locomotion: LocomotionEnvConfig = LocomotionEnvConfig(
         randomization=RandomizationConfig(push_velocity=0.0, command_interval_s=1e9))
     """The low-level task whose simulation options and command range the navigation level
@@ -48,6 +55,11 @@ class NavigationEnvConfig:
     """Rate of the navigation and adversary policies (Hz); must divide the 50 Hz control rate."""
     history: int = 3
     """Navigation frames in the observation (current first), spaced one navigation step apart."""
+    position_frame: str = "world"
+    """The frame of the trunk position in each navigation frame (section 4.1 says 'a history of
+    the robot's position', no frame): world (x, y as simulated), room (relative to the room's
+    centre, divided by its half sizes: the walls at +-1 in every room) or start (relative to
+    where the episode started). See docs/navigation.md."""
     limit_command_rate: bool = True
     """The hierarchical agent passes its commands to the locomotion policy through a rate
     limiter (agents/command_rate.py). Without it the shipped gait fell in 6 of 100 episodes of
@@ -86,6 +98,8 @@ class NavigationEnvConfig:
                 f"nav_hz={self.nav_hz} must divide the control rate {control_hz:g} Hz "
                 f"(allowed e.g. {[control_hz / k for k in (1, 2, 5, 10)]})")
         require(self.history >= 1, f"history={self.history} must be >= 1")
+        require(self.position_frame in POSITION_FRAMES, f"position_frame="
+                f"{self.position_frame!r} is not a frame; allowed: {list(POSITION_FRAMES)}")
         require(len(self.command_rate_limit) == 3 and all(
             math.isfinite(r) and r > 0 for r in self.command_rate_limit),
             f"command_rate_limit={self.command_rate_limit} must be three positive numbers")

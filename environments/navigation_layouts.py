@@ -63,6 +63,8 @@ class Layout:
     """Range of the moving obstacle's centre y (kept inside the room)."""
     moving_obstacle_half: tuple[float, float, float]
     """Half sizes of the moving box (x, y, z)."""
+    room: Region
+    """The floor inside the outer walls (what ``position_frame="room"`` normalises by)."""
     static_region: Region | None = None
     """Where static obstacles' centres may be drawn (None: the layout holds none)."""
     static_half: tuple[float, float, float] = (0.25, 0.25, 0.3)
@@ -115,18 +117,21 @@ class Layout:
                            f"{self.name!r} after {tries} tries")
 
 
-def _room(x0: float, x1: float, y0: float, y1: float, t: float = 0.05) -> tuple[Box2D, ...]:
-    """Four walls of thickness 2t enclosing [x0, x1] x [y0, y1]."""
+def _walls(room: Region, t: float = 0.05) -> tuple[Box2D, ...]:
+    """Four walls of thickness 2t enclosing the room's floor [x0, x1] x [y0, y1]."""
+    x0, x1, y0, y1 = room.x0, room.x1, room.y0, room.y1
     cx, cy, hx, hy = (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2
     return (Box2D(cx, y1 + t, hx + 2 * t, t), Box2D(cx, y0 - t, hx + 2 * t, t),
             Box2D(x0 - t, cy, t, hy), Box2D(x1 + t, cy, t, hy))
 
 
+_TRAINING_ROOM = Region(-4.0, 4.0, -2.0, 2.0)
+_BENCHMARK_ROOM = Region(-5.0, 5.0, -2.5, 2.5)
 LAYOUTS: dict[str, Layout] = {
     # An 8 m x 4 m room; the robot starts on the left, the target is on the right and the moving
     # obstacle slides across the room half way (paper Fig. 1).
     "training": Layout(
-        name="training", walls=_room(-4.0, 4.0, -2.0, 2.0),
+        name="training", room=_TRAINING_ROOM, walls=_walls(_TRAINING_ROOM),
         start=Region(-3.3, -2.7, -1.0, 1.0), start_yaw=(-np.pi / 4, np.pi / 4),
         target=Region(2.7, 3.3, -1.2, 1.2),
         moving_obstacle_x=0.0, moving_obstacle_y=(-1.5, 1.5),
@@ -136,7 +141,7 @@ LAYOUTS: dict[str, Layout] = {
     # static boxes as what differs from training; the protagonist sees obstacle boxes (the
     # vector to the nearest one) but no walls, so the benchmark adds no inner walls.
     "benchmark": Layout(
-        name="benchmark", walls=_room(-5.0, 5.0, -2.5, 2.5),
+        name="benchmark", room=_BENCHMARK_ROOM, walls=_walls(_BENCHMARK_ROOM),
         start=Region(-4.3, -3.7, -1.5, 1.5), start_yaw=(-np.pi / 4, np.pi / 4),
         target=Region(3.7, 4.3, -1.5, 1.5),
         moving_obstacle_x=0.0, moving_obstacle_y=(-2.0, 2.0),

@@ -149,3 +149,38 @@ def test_nearest_obstacle_vector_by_hand():
     # static box at (2, 1), half 0.25: from (2.5, 2) the closest point is (2.25, 1.25)
     vec = env.nearest_obstacle_vector(np.array([[2.5, 2.0]]))
     assert vec[0] == pytest.approx([-0.25, -0.75])
+
+
+@pytest.mark.parametrize("layout", ["training", "benchmark"])
+def test_position_frames_by_hand(layout):
+    """The frame's first two entries for a known pose in each position frame: world x, y;
+    relative to the room's centre over its half sizes (training 8 x 4 m, benchmark 10 x 5 m,
+    both centred at the origin); relative to the episode's start."""
+    pose = (1.0, -0.5)
+    half = {"training": (4.0, 2.0), "benchmark": (5.0, 2.5)}[layout]
+    expected = {"world": pose, "room": (pose[0] / half[0], pose[1] / half[1])}
+    frames = {}
+    for frame in ("world", "room", "start"):
+        env = Go1Navigation(NavigationEnvConfig(layout=layout, position_frame=frame), seed=3)
+        obs = env.reset()
+        start = env.start_xy[0].copy()
+        if frame == "start":
+            assert obs[env.nav_slice][:2] == pytest.approx([0.0, 0.0], abs=1e-12)
+            expected["start"] = (pose[0] - start[0], pose[1] - start[1])
+        place_robot(env, *pose)
+        env.step(np.zeros(13))
+        current = env._frames[0, 0]
+        assert current[:2] == pytest.approx(env.observed_position(env._qpos[:, 0:2])[0])
+        moved = env._qpos[0, 0:2] - np.array(pose)  # one control step of drift from the pose
+        assert np.abs(moved).max() < 0.02
+        frames[frame] = current
+        assert env.observed_position(np.array([pose]))[0] == pytest.approx(expected[frame])
+    # every other entry is the same whatever the position frame (same seed, same steps)
+    assert frames["world"][2:] == pytest.approx(frames["room"][2:])
+    assert frames["world"][2:] == pytest.approx(frames["start"][2:])
+
+
+def test_unknown_position_frame_is_refused():
+    with pytest.raises(ConfigError, match="position_frame='body' is not a frame; allowed: "
+                                          r"\['world', 'room', 'start'\]"):
+        override(NavigationEnvConfig(), {"position_frame": "body"})

@@ -226,12 +226,7 @@ class Go1Navigation(Go1Locomotion):
 
     def nearest_obstacle_vector(self, position: np.ndarray) -> np.ndarray:
         """World-frame vector from each robot to the closest point of its nearest obstacle."""
-        centres = self._obstacle_centres()  # (N, 1 + n_static, 2)
-        halves = self._obstacle_halves
-        closest = np.minimum(np.maximum(position[:, None], centres - halves), centres + halves)
-        vec = closest - position[:, None]
-        nearest = np.argmin(np.linalg.norm(vec, axis=2), axis=1)
-        return vec[np.arange(self.n_envs), nearest]
+        return nearest_obstacle(position, self._obstacle_centres(), self.obstacle_halves)[0]
 
     def _obstacle_centres(self) -> np.ndarray:
         """(N, 1 + n_static, 2): the moving obstacle's centre, then the static ones'."""
@@ -244,7 +239,8 @@ class Go1Navigation(Go1Locomotion):
         return centres
 
     @property
-    def _obstacle_halves(self) -> np.ndarray:
+    def obstacle_halves(self) -> np.ndarray:
+        """(1 + n_static, 2): the half sizes of the moving box, then of the static ones."""
         halves = self.__dict__.get("_halves")
         if halves is None:
             layout = self.layout
@@ -283,6 +279,17 @@ class Go1Navigation(Go1Locomotion):
         adv = np.concatenate([position - obstacle, self.obstacle_y[:, None],
                               self.obstacle_v[:, None], self.target - obstacle], axis=1)
         return np.concatenate([loco, nav, adv], axis=1)
+
+
+def nearest_obstacle(position: np.ndarray, centres: np.ndarray, halves: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """For each row of ``position`` (N, 2): the world-frame vector to the closest point of the
+    nearest of the boxes ``centres`` (N, M, 2) with half sizes ``halves`` (M, 2), and that
+    box's index (0: the moving box, then the static ones)."""
+    closest = np.minimum(np.maximum(position[:, None], centres - halves), centres + halves)
+    vec = closest - position[:, None]
+    nearest = np.argmin(np.linalg.norm(vec, axis=2), axis=1)
+    return vec[np.arange(len(position)), nearest], nearest
 
 
 def _yaw(quat: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import json
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -23,7 +24,7 @@ from mushroom_rl.core import Agent
 
 from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_protagonist
-from environments.navigation import Go1Navigation
+from environments.navigation import Go1Navigation, nearest_obstacle
 from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
@@ -63,6 +64,29 @@ class BenchmarkConfig:
         require(self.seed >= 0, f"seed={self.seed} must be a non-negative integer")
 
 
+VALIDATION_SEED = 10007
+"""The validation protocol's episode seed: benchmark rooms, static boxes, starts and targets
+that the benchmark's seed never draws. Settings are chosen on these, never on the benchmark."""
+PROTOCOLS: dict[str, tuple[str, BenchmarkConfig]] = {
+    "benchmark": ("benchmark.json", BenchmarkConfig()),
+    "validation": ("validation.json", dataclasses.replace(BenchmarkConfig(), episodes=50,
+                                                          seed=VALIDATION_SEED)),
+}
+"""Each fixed-adversary protocol: the file a run folder keeps its outcomes in, and its settings
+(same room, adversary and rules; the validation draws other episodes)."""
+OBSERVED_ENV_FIELDS = ("position_frame", "history", "nav_hz")
+"""What a protagonist observes of its environment beyond the room: it is evaluated with its
+training run's values of these."""
+
+
+def as_observed_by(env: NavigationEnvConfig, run: Path) -> NavigationEnvConfig:
+    """``env`` with the training run's observation settings (:data:`OBSERVED_ENV_FIELDS`), so
+    that the protagonist reads the evaluation room as it read its training room."""
+    stored = json.loads((run / "config.json").read_text()).get("env", {})
+    stored = {**NavigationEnvConfig.STORED_WITHOUT, **stored}
+    return dataclasses.replace(env, **{k: stored[k] for k in OBSERVED_ENV_FIELDS if k in stored})
+
+
 def evaluate_protagonist(protagonist: Agent, adversary: Agent,
                          cfg: BenchmarkConfig = BenchmarkConfig()) -> list[dict[str, Any]]:
     """Each benchmark episode's outcome for one protagonist."""
@@ -75,10 +99,30 @@ def evaluate_protagonist(protagonist: Agent, adversary: Agent,
     adversary.deterministic = True
     core = TwoAgentCore(protagonist, adversary, env)
     core.temperature = cfg.temperature
-    return [{"episode": i, "success": r.success, "reached": r.reached, "collided": r.collided,
-             "collided_with": r.collided_with, "fell": r.fell, "timeout": r.timeout,
-             "length": r.length, "return": r.protagonist_return}
-            for i, r in enumerate(core.run(n_episodes=cfg.episodes))]
+    out = []
+    for i in range(cfg.episodes):  # one at a time: the same episodes as one call for all
+        r = core.run(n_episodes=1, record_trajectory=True)[0]
+        switches = nearest_switches(env, r.trajectory)
+        out.append({"episode": i, "success": r.success, "reached": r.reached,
+                    "collided": r.collided, "collided_with": r.collided_with, "fell": r.fell,
+                    "timeout": r.timeout, "length": r.length, "return": r.protagonist_return,
+                    "nearest_switches": len(switches),
+                    "last_switch_s": (None if not switches else
+                                      round((r.length - 1 - switches[-1]) * env._dt, 4))})
+    return out
+
+
+def nearest_switches(env: Go1Navigation, trajectory: dict[str, list]) -> list[int]:
+    """The control steps of an episode just played in ``env`` (its static boxes still in
+    place) at which the nearest obstacle box, the one the protagonist observes, changed."""
+    position = np.asarray(trajectory["position"], dtype=float).reshape(-1, 2)
+    layout = env.layout
+    centres = np.zeros((len(position), 1 + layout.n_static, 2))
+    centres[:, 0, 0] = layout.moving_obstacle_x
+    centres[:, 0, 1] = trajectory["obstacle_y"]
+    centres[:, 1:] = env.static_xy[0]
+    _, nearest = nearest_obstacle(position, centres, env.obstacle_halves)
+    return (np.nonzero(nearest[1:] != nearest[:-1])[0] + 1).tolist()
 
 
 def success_rate(episodes: list[dict[str, Any]]) -> float:
@@ -109,19 +153,24 @@ def benchmark_settings(cfg: BenchmarkConfig, adversary_path: str | Path) -> dict
 
 
 def evaluate_run(run: Path, method: str, cfg: BenchmarkConfig, adversary_path: Path,
-                 settings: dict[str, Any]) -> str:
-    """Play the benchmark with the run's protagonist; write its ``benchmark.json`` atomically."""
+                 settings: dict[str, Any], file: str = "benchmark.json") -> str:
+    """Play the protocol's episodes with the run's protagonist, in the run's observation
+    settings; write them to the run's ``file`` atomically."""
     protagonist = load_saved_agent(run, "protagonist")
-    episodes = evaluate_protagonist(protagonist, load_adversary(adversary_path), cfg)
+    observed = as_observed_by(cfg.env, run)
+    episodes = evaluate_protagonist(protagonist, load_adversary(adversary_path),
+                                    dataclasses.replace(cfg, env=observed))
     rate = success_rate(episodes)
-    atomic_write_json(run / "benchmark.json", {"settings": settings, "method": method,
-                                               "run": run.name, "success_rate": rate,
-                                               "episodes": episodes})
+    atomic_write_json(run / file, {
+        "settings": settings, "method": method, "run": run.name, "success_rate": rate,
+        "observation": {k: getattr(observed, k) for k in OBSERVED_ENV_FIELDS},
+        "episodes": episodes})
     return f"{run}: success rate {rate:.3f} over {len(episodes)} episodes"
 
 
 def evaluate_calibration(group: Path, cfg: BenchmarkConfig, adversary_path: Path,
-                         locomotion_path: Path, force: bool = False) -> Iterator[str]:
+                         locomotion_path: Path, force: bool = False,
+                         file: str = "benchmark.json") -> Iterator[str]:
     """Play the benchmark with each calibration protagonist over ``locomotion_path``'s gait, as
     the experiment's runs are played (same settings), into ``group/calibration/<name>/``;
     yields one line per protagonist. Already evaluated with these settings: skipped."""
@@ -129,23 +178,23 @@ def evaluate_calibration(group: Path, cfg: BenchmarkConfig, adversary_path: Path
                 "locomotion_policy": shown_path(locomotion_path)}
     for name, policy in CALIBRATION.items():
         folder = group / CALIBRATION_DIR / name
-        if (folder / "benchmark.json").exists() and not force and (
-                read_benchmark(folder) or {}).get("settings") == settings:
+        if (folder / file).exists() and not force and (
+                read_benchmark(folder, file) or {}).get("settings") == settings:
             yield f"{folder}: already evaluated"
             continue
         env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
         protagonist = build_protagonist(env, LocomotionPolicy.load(locomotion_path), policy)
         episodes = evaluate_protagonist(protagonist, load_adversary(adversary_path), cfg)
         rate = success_rate(episodes)
-        atomic_write_json(folder / "benchmark.json", {
+        atomic_write_json(folder / file, {
             "settings": settings, "method": f"{CALIBRATION_DIR}-{name}", "run": name,
             "success_rate": rate, "episodes": episodes})
         yield f"{folder}: success rate {rate:.3f} over {len(episodes)} episodes"
 
 
 def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,
-                        adversary_path: Path, force: bool = False, jobs: int = 1
-                        ) -> Iterator[str]:
+                        adversary_path: Path, force: bool = False, jobs: int = 1,
+                        file: str = "benchmark.json") -> Iterator[str]:
     """Evaluate every finished run of ``group/<method>/seed-*`` not yet evaluated with these
     settings (all with ``force``), ``jobs`` runs at a time in separate processes; yields one
     line per run."""
@@ -157,10 +206,10 @@ def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,
     todo = []
     for method in methods:
         for run in sorted((group / method).glob("seed-*")):
-            out = run / "benchmark.json"
+            out = run / file
             if not (run / "done.json").exists():
                 yield f"{run}: not finished, skipped"
-            elif out.exists() and not force and (read_benchmark(run) or {}).get(
+            elif out.exists() and not force and (read_benchmark(run, file) or {}).get(
                     "settings") == settings:
                 yield f"{run}: already evaluated"
             else:
@@ -168,10 +217,10 @@ def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,
     if jobs > 1 and len(todo) > 1:
         with ProcessPoolExecutor(max_workers=jobs,
                                  mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = [pool.submit(evaluate_run, run, method, cfg, adversary_path, settings)
-                       for run, method in todo]
+            futures = [pool.submit(evaluate_run, run, method, cfg, adversary_path, settings,
+                                   file) for run, method in todo]
             for future in futures:
                 yield future.result()
     else:
         for run, method in todo:
-            yield evaluate_run(run, method, cfg, adversary_path, settings)
+            yield evaluate_run(run, method, cfg, adversary_path, settings, file)

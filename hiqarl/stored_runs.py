@@ -92,8 +92,9 @@ def read_log(run: Path) -> list[dict[str, float]]:
     return [{k: _number(v) for k, v in r.items()} for r in rows]
 
 
-def read_benchmark(run: Path) -> dict[str, Any] | None:
-    path = run / "benchmark.json"
+def read_benchmark(run: Path, file: str = "benchmark.json") -> dict[str, Any] | None:
+    """A run's stored evaluation (``file``: benchmark.json, validation.json), None if absent."""
+    path = run / file
     if not path.exists():
         return None
     try:

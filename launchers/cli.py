@@ -33,6 +33,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
                    "methods' adversaries"),
     "table": ("results/make_table.py", "the robustness table from stored benchmark results"),
     "plots": ("results/make_plots.py", "the training plots from stored logs"),
+    "ablation-table": ("results/make_ablation_table.py", "experiments that differ by one "
+                       "setting, side by side on one protocol"),
     "compare": ("results/compare_learners.py", "two experiments' learning, seed by seed"),
     "play": ("launchers.play_navigation", "play (and film) navigation episodes"),
     "train-locomotion": ("launchers.train_locomotion", "train the PPO locomotion policy"),

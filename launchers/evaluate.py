@@ -1,14 +1,16 @@
 """Evaluate every trained protagonist of an experiment on the benchmark (paper section 5).
 
-    python launchers/evaluate.py --experiment quick [--episodes 50] [--methods ...] [--force]
-        [--jobs 2]
+    python launchers/evaluate.py --experiment quick [--protocol benchmark|validation]
+        [--episodes 50] [--methods ...] [--force] [--jobs 2]
         [--adversary results/pretrained/benchmark_adversary] [--no-calibration | --only-calibration]
 
 For each finished run folder results/runs/<experiment>/<method>/seed-<n>/, loads the protagonist
 from its checkpoint, plays the benchmark episodes against the benchmark adversary (fixed
 evaluation seed: the same episodes for every run) and writes each episode's outcome to
 ``benchmark.json`` in the run folder (atomically). Runs already evaluated with the same settings
-are skipped unless --force. The calibration protagonists (the scripted straight walker and
+are skipped unless --force. ``--protocol validation`` plays other episodes of the same room
+(another seed, 50 by default) into ``validation.json``: the episodes on which settings are
+chosen, so that the benchmark is played once, with the chosen ones (docs/evaluation.md). The calibration protagonists (the scripted straight walker and
 swerver, over the shipped gait) are played on the same episodes into
 results/runs/<experiment>/calibration/<name>/, rows of every table, unless --no-calibration.
 ``--jobs N`` evaluates N runs at a time in separate processes (each
@@ -17,6 +19,7 @@ uses one core: the networks see one sample per call).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -24,7 +27,7 @@ from foundation.errors import ConfigError, HiqarlError
 from foundation.paths import PRETRAINED_DIR, RUNS_DIR
 from hiqarl.benchmark import (
     BENCHMARK_ADVERSARY,
-    BenchmarkConfig,
+    PROTOCOLS,
     evaluate_calibration,
     evaluate_experiment,
     load_adversary,
@@ -38,7 +41,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--experiment", default="quick")
     parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
     parser.add_argument("--methods", nargs="+", default=list(METHODS))
-    parser.add_argument("--episodes", type=int, default=BenchmarkConfig().episodes)
+    parser.add_argument("--protocol", default="benchmark",
+                        help=f"one of {list(PROTOCOLS)}: which episodes, and which file")
+    parser.add_argument("--episodes", type=int, default=None,
+                        help="episodes per protagonist (default: the protocol's, "
+                        f"{ {k: c.episodes for k, (_, c) in PROTOCOLS.items()} })")
     parser.add_argument("--adversary", type=Path, default=BENCHMARK_ADVERSARY)
     parser.add_argument("--force", action="store_true")
     parser.add_argument("--no-calibration", action="store_true",
@@ -57,7 +64,11 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--jobs {args.jobs} must be >= 1")
         if args.no_calibration and args.only_calibration:
             raise ConfigError("--no-calibration and --only-calibration exclude each other")
-        cfg = BenchmarkConfig(episodes=args.episodes)
+        if args.protocol not in PROTOCOLS:
+            raise ConfigError(f"unknown protocol {args.protocol!r}; allowed: {list(PROTOCOLS)}")
+        file, cfg = PROTOCOLS[args.protocol]
+        if args.episodes is not None:
+            cfg = dataclasses.replace(cfg, episodes=args.episodes)
         cfg.validate()
         load_adversary(args.adversary)  # fail before any work
     except HiqarlError as err:
@@ -67,11 +78,11 @@ def main(argv: list[str] | None = None) -> int:
         group = args.runs_dir / args.experiment
         if not args.only_calibration:
             for line in evaluate_experiment(group, args.methods, cfg, args.adversary, args.force,
-                                            args.jobs):
+                                            args.jobs, file):
                 print(line)
         if not args.no_calibration:
             for line in evaluate_calibration(group, cfg, args.adversary, args.locomotion,
-                                             args.force):
+                                             args.force, file):
                 print(line)
     except HiqarlError as err:
         print(f"error: {err}", file=sys.stderr)

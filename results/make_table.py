@@ -15,111 +15,12 @@ stored results only.
 """
 from __future__ import annotations
 
-import json
 import sys
-from pathlib import Path
-
-import numpy as np
 
 from foundation.atomic_io import atomic_write_json, atomic_write_text
 from foundation.errors import StoredRunsError
-from hiqarl.success_statistics import (interquartile_mean, permutation_test,
-                                       probability_of_improvement, stratified_bootstrap_interval,
-                                       t_interval, welch_test, wilson_interval)
-from hiqarl.stored_runs import (CALIBRATION_LABELS, LABELS, METHOD_ORDER, calibration_results,
-                                experiment_arguments, read_benchmark, run_folders)
-
-PAPER = {"static": (0.0, 0.0), "random": (0.0, 0.0), "rarl": (0.13, 0.01), "hiqarl": (0.39, 0.09)}
-"""The paper's robustness over 10 seeds, mean and +- (printed with a '%' sign; read as fractions)."""
-
-
-OUTCOMES = ("reached", "collided", "fell", "timeout")
-"""Episode outcomes pooled over the seeds' benchmark episodes (a second, diagnostic table)."""
-COLLISIONS = ("moving_obstacle", "static_obstacle", "wall")
-"""What the first collision hit (a third table, for episodes evaluated with that record)."""
-
-
-CI_LEVEL = 0.95
-CI_METHOD = "percentile"
-CI_RESAMPLES = 10_000
-CI_NAME = f"{CI_LEVEL * 100:.0f} % CI ({CI_METHOD} bootstrap)"
-"""The interval of the table: its level, scipy's method and resamples, and its column header."""
-
-
-def bootstrap_ci(values: np.ndarray, seed: int = 0) -> list[float] | None:
-    """The table's bootstrap interval (CI_NAME) of the mean over seeds; None for fewer than two
-    seeds (no spread to resample)."""
-    ci = stratified_bootstrap_interval([values], CI_LEVEL, CI_RESAMPLES, seed)
-    return None if ci is None else list(ci)
-
-
-def seed_statistics(rows: dict[str, dict], reference: str = "hiqarl") -> None:
-    """Add to each method's row: the t-interval of its mean (``t_ci95``), rliable's IQM, each
-    seed's Wilson interval over its episodes, and, against ``reference``, Welch's test, the
-    exact permutation test over seeds and the probability of improvement (the seed is the unit;
-    each number's n is the row's ``seeds`` and ``episodes_per_seed``)."""
-    ref = rows.get(reference)
-    for method, row in rows.items():
-        values = np.array(row["per_seed"], dtype=float)
-        row["t_ci95"] = None if (ci := t_interval(values, CI_LEVEL)) is None else list(ci)
-        row["iqm"] = interquartile_mean(values)
-        row["wilson_ci95_per_seed"] = [list(wilson_interval(k, n)) for k, n in
-                                       zip(row["successes_per_seed"], row["episodes_per_seed"])]
-        if ref is None or method == reference or min(len(values), ref["seeds"]) < 2:
-            continue
-        row[f"{reference}_vs_this"] = {
-            "welch": welch_test(ref["per_seed"], values),
-            "permutation_p": permutation_test(ref["per_seed"], values),
-            "probability_of_improvement": probability_of_improvement(ref["per_seed"], values)}
-
-
-def ci_text(ci: list[float] | None, fmt: str = "[{:.2f}, {:.2f}]") -> str:
-    """An interval as the tables print it; "-" where there is none."""
-    return "-" if ci is None else fmt.format(*ci)
-
-
-def summarise(group: Path) -> dict[str, dict]:
-    rows = {}
-    for method, runs in run_folders(group).items():
-        results = [b for b in map(read_benchmark, runs) if b is not None]
-        rates = [b["success_rate"] for b in results]
-        if not rates:
-            continue
-        episodes = [e for b in results for e in b["episodes"]]
-        values = np.array(rates, dtype=float)
-        rows[method] = {"seeds": len(values), "per_seed": rates,
-                        "episodes_per_seed": [len(b["episodes"]) for b in results],
-                        "successes_per_seed": [int(round(b["success_rate"] * len(b["episodes"])))
-                                               for b in results],
-                        "mean": float(values.mean()),
-                        "std": float(values.std(ddof=1)) if len(values) > 1 else 0.0,
-                        "ci95": bootstrap_ci(values), "ci_method": CI_NAME,
-                        "paper": PAPER[method],
-                        "outcomes": {k: float(np.mean([bool(e[k]) for e in episodes]))
-                                     for k in OUTCOMES},
-                        "collided_with": ({k: float(np.mean([e["collided_with"] == k
-                                                             for e in episodes]))
-                                           for k in COLLISIONS}
-                                          if all("collided_with" in e for e in episodes) else None)}
-    if not rows:
-        raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)")
-    seed_statistics(rows)
-    calibration = {}
-    for name, result in calibration_results(group, run_folders(group)).items():
-        successes = int(round(result["success_rate"] * len(result["episodes"])))
-        calibration[name] = {"success_rate": result["success_rate"],
-                             "episodes": len(result["episodes"]),
-                             "wilson_ci95": list(wilson_interval(successes,
-                                                                 len(result["episodes"])))}
-    if calibration:  # the scripted protagonists: how hard this protocol is
-        rows["calibration"] = calibration
-    cross = group / "cross_play.json"
-    if cross.exists():
-        stored = json.loads(cross.read_text())
-        rows["cross_play"] = {pm: {am: {**cell, "episodes": stored["settings"]["episodes"]}
-                                   for am, cell in by_a.items()}
-                              for pm, by_a in stored["table"].items()}
-    return rows
+from hiqarl.benchmark_summary import CI_NAME, COLLISIONS, OUTCOMES, ci_text, summarise
+from hiqarl.stored_runs import CALIBRATION_LABELS, LABELS, METHOD_ORDER, experiment_arguments
 
 
 def cross_episodes(cross: dict[str, dict]) -> str:

@@ -1,0 +1,148 @@
+"""The validation protocol, evaluation in a run's own observation frame, the nearest-box
+record of benchmark episodes and the ablation table, against values worked out by hand."""
+import dataclasses
+import json
+import runpy
+
+import pytest
+
+from agents.locomotion_policy import LocomotionPolicy
+from agents.navigation_agents import build_protagonist
+from environments.navigation import Go1Navigation
+from foundation.paths import REPO_ROOT
+from hiqarl.benchmark import (BENCHMARK_ADVERSARY, BENCHMARK_ENV, BenchmarkConfig, as_observed_by,
+                              evaluate_protagonist, load_adversary, nearest_switches)
+from hiqarl.benchmark_summary import nearest_switch_summary
+from hiqarl.two_agent_core import TwoAgentCore
+from launchers import evaluate, train
+
+SHORT_ENV = dataclasses.replace(BENCHMARK_ENV, episode_s=1.0)
+
+
+def test_nearest_switches_by_hand():
+    env = Go1Navigation(BENCHMARK_ENV, n_envs=1, seed=0)
+    env.reset()
+    env.static_xy[0] = [[-2.0, 1.0], [2.0, -1.0]]  # half sizes 0.25; the moving box 0.25 x 0.4
+    xs = [-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0]  # along y = 0, the moving box at y = 2
+    # nearest: static 1 (0.75 .. 1.06 m) up to x = -1; at x = 0 the moving box (1.6 m, the
+    # statics 1.90 m); from x = 1 static 2 (1.06 m, the moving box 1.77 m)
+    trajectory = {"position": [[x, 0.0] for x in xs], "obstacle_y": [2.0] * len(xs)}
+    assert nearest_switches(env, trajectory) == [3, 4]
+    trajectory["obstacle_y"] = [-2.0] * len(xs)  # the moving box now on static 2's side
+    # at x = 0 the moving box is 1.6 m away below, static 1 1.90 m: still a switch at 3
+    assert nearest_switches(env, trajectory) == [3, 4]
+    assert nearest_switches(env, {"position": [[-3.0, 0.0]] * 3, "obstacle_y": [2.0] * 3}) == []
+
+
+def test_nearest_switch_summary_by_hand():
+    episodes = [  # two obstacle collisions, one with a change 0.5 s before it, one 2 s before
+        {"collided_with": "static_obstacle", "last_switch_s": 0.5, "nearest_switches": 2,
+         "length": 500},
+        {"collided_with": "moving_obstacle", "last_switch_s": 2.0, "nearest_switches": 1,
+         "length": 250},
+        {"collided_with": "wall", "last_switch_s": 0.1, "nearest_switches": 1, "length": 250},
+        {"collided_with": "", "last_switch_s": None, "nearest_switches": 0, "length": 1000}]
+    out = nearest_switch_summary(episodes)
+    # 4 changes over 2000 control steps of 0.02 s = 40 s
+    assert out == {"obstacle_collisions": 2, "switch_before_collision": 0.5,
+                   "switches_per_s": pytest.approx(0.1)}
+    assert nearest_switch_summary([{"collided_with": "", "length": 10}]) is None
+
+
+def test_episodes_played_one_at_a_time_are_the_episodes_of_one_call(locomotion_dir):
+    cfg = dataclasses.replace(BenchmarkConfig(), episodes=3, env=SHORT_ENV)
+    gait = LocomotionPolicy.load(locomotion_dir)
+    env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
+    out = evaluate_protagonist(build_protagonist(env, gait, "swerve"),
+                               load_adversary(BENCHMARK_ADVERSARY), cfg)
+    env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
+    adversary = load_adversary(BENCHMARK_ADVERSARY)
+    adversary.deterministic = True
+    core = TwoAgentCore(build_protagonist(env, gait, "swerve"), adversary, env)
+    core.temperature = cfg.temperature
+    whole = core.run(n_episodes=3)
+    assert [e["length"] for e in out] == [r.length for r in whole]
+    assert [e["return"] for e in out] == [r.protagonist_return for r in whole]
+    assert all(e["nearest_switches"] >= 0 for e in out)
+
+
+def test_a_run_is_evaluated_in_its_own_position_frame(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps({"env": {"position_frame": "room",
+                                                         "layout": "training"}}))
+    seen = as_observed_by(BENCHMARK_ENV, run)
+    assert seen.position_frame == "room" and seen.layout == "benchmark"
+    assert seen.terminate_on_collision  # the protocol's rules stay
+    (run / "config.json").write_text(json.dumps({"env": {"layout": "training"}}))
+    assert as_observed_by(BENCHMARK_ENV, run).position_frame == "world"  # stored before it
+
+
+def test_validation_protocol_end_to_end(tmp_path, capsys):
+    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8,
+             "hidden": "(16,)", "compile": "false"}
+    overrides = ["iterations=1", "env.episode_s=0.4", "env.position_frame=start"] + [
+        f"protagonist.{k}={v}" for k, v in small.items()]
+    assert train.main(["--method", "static", "--config", "quick", "--runs-dir", str(tmp_path),
+                       "--experiment", "exp", "--quiet", *overrides]) == 0
+    base = ["--experiment", "exp", "--runs-dir", str(tmp_path), "--episodes", "1",
+            "--no-calibration", "--methods", "static"]
+    assert evaluate.main(base + ["--protocol", "validation"]) == 0
+    run = tmp_path / "exp" / "static" / "seed-0"
+    stored = json.loads((run / "validation.json").read_text())
+    assert stored["settings"]["seed"] == 10007 != BenchmarkConfig().seed
+    assert stored["observation"] == {"position_frame": "start", "history": 3, "nav_hz": 10.0}
+    assert not (run / "benchmark.json").exists()
+    capsys.readouterr()
+    assert evaluate.main(base + ["--protocol", "validation"]) == 0
+    assert "already evaluated" in capsys.readouterr().out
+    assert evaluate.main(base + ["--protocol", "test"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "error: unknown protocol 'test'; allowed: ['benchmark', 'validation']")
+
+
+def write_arm(root, name, frame, rates, train_success):
+    for seed, rate in enumerate(rates):
+        run = root / name / "static" / f"seed-{seed}"
+        run.mkdir(parents=True)
+        (run / "config.json").write_text(json.dumps(
+            {"method": "static", "seed": seed, "env": {"position_frame": frame, "layout": "t"}}))
+        wins = round(rate * 10)
+        episodes = [{"success": i < wins, "reached": i < wins, "collided": i >= wins,
+                     "collided_with": "" if i < wins else "static_obstacle", "fell": False,
+                     "timeout": False, "length": 100, "nearest_switches": 1,
+                     "last_switch_s": 0.5 if i >= wins else None} for i in range(10)]
+        (run / "validation.json").write_text(json.dumps({"success_rate": rate,
+                                                         "episodes": episodes}))
+        rows = ["iteration,success_rate"] + [f"{i},{train_success if i > 2 else 0.0}"
+                                             for i in range(1, 13)]
+        (run / "log.csv").write_text("\n".join(rows) + "\n")
+        (run / "done.json").write_text("{}")
+
+
+def test_ablation_table_by_hand(tmp_path):
+    write_arm(tmp_path, "arm-world", "world", [0.2, 0.4], 0.9)
+    write_arm(tmp_path, "arm-room", "room", [0.6, 0.8], 0.8)
+    main = runpy.run_path(str(REPO_ROOT / "results" / "make_ablation_table.py"), run_name="x")["main"]
+    assert main(["--experiments", "arm-world", "arm-room", "--runs-dir", str(tmp_path),
+                 "--output-dir", str(tmp_path / "out")]) == 0
+    table = json.loads((tmp_path / "out" / "ablation.json").read_text())
+    world, room = table["arms"]
+    assert world["differs_by"] == {} and room["differs_by"] == {"env.position_frame": "room"}
+    r = room["methods"]["static"]
+    # the last 10 of 12 iterations: 10 at 0.8
+    assert r["training_success"] == pytest.approx(0.8) and r["mean"] == pytest.approx(0.7)
+    # t-interval: 0.7 +- t(0.975, 1) * 0.1 = 0.7 +- 1.2706
+    assert r["t_ci95"] == pytest.approx([0.7 - 1.2706, 0.7 + 1.2706], abs=1e-4)
+    # Welch, means 0.7 and 0.3, each variance 0.02 over 2 seeds: t = 0.4 / 0.1414 = 2.828 with
+    # 2 degrees of freedom, p = 2 (1 - (1/2 + t / (2 sqrt(2 + t^2)))) = 0.1056; exact
+    # permutation: 2 of the 6 splits of 4 seeds are as extreme, p = 1/3
+    assert r["vs_first_arm"]["welch"]["p"] == pytest.approx(0.1056, abs=1e-4)
+    assert r["vs_first_arm"]["permutation_p"] == pytest.approx(1 / 3)
+    # 6 of the 20 room episodes fail, each on a static box with the nearest box changed 0.5 s
+    # before; changes per s: 20 changes over 20 x 100 steps of 0.02 s
+    assert r["nearest_switch"] == {"obstacle_collisions": 6, "switch_before_collision": 1.0,
+                                   "switches_per_s": pytest.approx(0.5)}
+    md = (tmp_path / "out" / "ablation.md").read_text()
+    assert "| `arm-room` | env.position_frame=room | Static | 2 x 10 | 0.80 | 0.70 |" in md
+    assert "| `arm-room` | Static | 0.00 / 0.30 / 0.00 | 1.00 (6) | 0.50 | 0.00 | 0.00 |" in md

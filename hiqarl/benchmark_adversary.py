@@ -27,7 +27,7 @@ from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write, atomic_write_json
 from foundation.checkpoint import load_saved_agent, save_agent
 from foundation.config import require, to_dict
-from hiqarl.benchmark import BENCHMARK_ENV, CALIBRATION, BenchmarkConfig
+from hiqarl.benchmark import BENCHMARK_ENV, CALIBRATION, BenchmarkConfig, as_observed_by
 from hiqarl.two_agent_core import TwoAgentCore
 
 
@@ -61,10 +61,12 @@ class BenchmarkAdversaryConfig:
         require(self.fit_every >= 1, f"fit_every={self.fit_every} must be >= 1")
 
 
-def training_env(episode_s: float) -> NavigationEnvConfig:
-    """The benchmark room as an adversary trains in it: episodes of ``episode_s`` seconds that
-    go on after a collision or the target (the adversary keeps learning)."""
-    return dataclasses.replace(BENCHMARK_ENV, terminate_on_collision=False,
+def training_env(episode_s: float, base: NavigationEnvConfig = BENCHMARK_ENV
+                 ) -> NavigationEnvConfig:
+    """The benchmark room (``base``: as a protagonist observes it, see
+    :func:`hiqarl.benchmark.as_observed_by`) as an adversary trains in it: episodes of
+    ``episode_s`` seconds that go on after a collision or the target (it keeps learning)."""
+    return dataclasses.replace(base, terminate_on_collision=False,
                                terminate_on_reach=False, episode_s=episode_s)
 
 
@@ -109,11 +111,14 @@ def train_benchmark_adversary(cfg: BenchmarkAdversaryConfig, locomotion: Locomot
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     env_cfg = training_env(cfg.episode_s)
-    env = Go1Navigation(env_cfg, n_envs=1, seed=cfg.seed)
+    # each member in its own room, as it observes it (its run's position frame); member i's
+    # episodes are drawn from seed + i
+    envs = [Go1Navigation(env_cfg if m in CALIBRATION else as_observed_by(env_cfg, Path(m)),
+                          n_envs=1, seed=cfg.seed + i) for i, m in enumerate(cfg.pool)]
     sac = dataclasses.replace(SACConfig(), initial_replay_size=256, warmup_transitions=500)
-    protagonists = [pool_protagonist(m, env, locomotion) for m in cfg.pool]
-    adversary = build_adversary(env, "temperature_sac", sac)
-    cores = [TwoAgentCore(p, adversary, env) for p in protagonists]
+    protagonists = [pool_protagonist(m, env, locomotion) for m, env in zip(cfg.pool, envs)]
+    adversary = build_adversary(envs[0], "temperature_sac", sac)
+    cores = [TwoAgentCore(p, adversary, env) for p, env in zip(protagonists, envs)]
     for core in cores:
         core.temperature = BenchmarkConfig().temperature
     names = list(cfg.pool) if len(cfg.pool) > 1 else None

@@ -31,7 +31,7 @@ from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
 from foundation.config import require, to_dict
 from foundation.paths import repo_path, shown_path
-from hiqarl.benchmark import (CALIBRATION, BenchmarkConfig, benchmark_settings,
+from hiqarl.benchmark import (CALIBRATION, BenchmarkConfig, as_observed_by, benchmark_settings,
                               evaluate_protagonist, load_adversary, success_rate)
 from hiqarl.stored_runs import CALIBRATION_DIR
 from hiqarl.benchmark_adversary import plateau_episode, train_adversary_against, training_env
@@ -76,7 +76,7 @@ def train_best_response(protagonist: Agent, cfg: BestResponseConfig,
     torch.set_num_threads(1)
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
-    env = Go1Navigation(training_env(cfg.episode_s), n_envs=1, seed=cfg.seed)
+    env = Go1Navigation(training_env(cfg.episode_s, benchmark.env), n_envs=1, seed=cfg.seed)
     if cfg.start == "benchmark":
         adversary = _with_learner(load_adversary(adversary_path), env, cfg.sac)
     else:
@@ -128,8 +128,9 @@ def _best_response_task(folder: Path, protagonist_source: str, cfg: BestResponse
         name = protagonist_source.split("-", 1)[1]
         locomotion = LocomotionPolicy.load(repo_path(settings["locomotion_policy"]))
         protagonist = build_protagonist(env, locomotion, CALIBRATION[name])
-    else:
+    else:  # trained and played in the room as the run's protagonist observes it
         protagonist = load_saved_agent(folder, "protagonist")
+        benchmark = dataclasses.replace(benchmark, env=as_observed_by(benchmark.env, folder))
     out = best_response_outcome(protagonist, cfg, benchmark, adversary_path)
     atomic_write_json(folder / RESULT_FILE, {"settings": settings, "protagonist": protagonist_source,
                                              **out})

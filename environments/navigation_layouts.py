@@ -148,6 +148,12 @@ LAYOUTS: dict[str, Layout] = {
         moving_obstacle_half=(0.25, 0.4, 0.3),
         static_region=Region(-3.4, 3.4, -2.2, 2.2), n_static=2, max_static=4),
 }
+# The training room with wider draws of start, heading and target (the same room, box and lane):
+# starts over 1.5 m of depth and the benchmark's 3 m of width, headings within +-90 deg, targets
+# as wide. The paper describes the training room only as a room with a moving box and a target.
+LAYOUTS["training_wide"] = dataclasses.replace(
+    LAYOUTS["training"], name="training_wide", start=Region(-3.5, -2.0, -1.5, 1.5),
+    start_yaw=(-np.pi / 2, np.pi / 2), target=Region(2.0, 3.5, -1.5, 1.5))
 # The first benchmark, kept for comparison: the same room with two inner walls forcing an S-shaped
 # path. Protagonists cannot see walls: 70 % of the benchmark episodes of the `quick` runs
 # ended on a wall (docs/reproduction.md).

@@ -184,3 +184,18 @@ def test_unknown_position_frame_is_refused():
     with pytest.raises(ConfigError, match="position_frame='body' is not a frame; allowed: "
                                           r"\['world', 'room', 'start'\]"):
         override(NavigationEnvConfig(), {"position_frame": "body"})
+
+
+def test_wide_training_room_draws_within_its_regions():
+    wide, room = LAYOUTS["training_wide"], LAYOUTS["training"]
+    assert wide.walls == room.walls and wide.room == room.room
+    assert wide.moving_obstacle_y == room.moving_obstacle_y
+    env = Go1Navigation(NavigationEnvConfig(layout="training_wide"), n_envs=64, seed=0)
+    env.reset_all()
+    x, y = env.start_xy[:, 0], env.start_xy[:, 1]
+    assert ((-3.5 <= x) & (x <= -2.0)).all() and ((-1.5 <= y) & (y <= 1.5)).all()
+    assert x.min() < -3.3 and y.max() > 1.0  # beyond the training room's start region
+    tx, ty = env.target[:, 0], env.target[:, 1]
+    assert ((2.0 <= tx) & (tx <= 3.5)).all() and ((-1.5 <= ty) & (ty <= 1.5)).all()
+    yaw = np.arctan2(env._qpos[:, 6], env._qpos[:, 3]) * 2
+    assert (np.abs(yaw) <= np.pi / 2 + 1e-9).all() and np.abs(yaw).max() > np.pi / 4

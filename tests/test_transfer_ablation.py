@@ -146,3 +146,16 @@ def test_ablation_table_by_hand(tmp_path):
     md = (tmp_path / "out" / "ablation.md").read_text()
     assert "| `arm-room` | env.position_frame=room | Static | 2 x 10 | 0.80 | 0.70 |" in md
     assert "| `arm-room` | Static | 0.00 / 0.30 / 0.00 | 1.00 (6) | 0.50 | 0.00 | 0.00 |" in md
+
+
+def test_ablation_table_refuses_bad_input(tmp_path, capsys):
+    main = runpy.run_path(str(REPO_ROOT / "results" / "make_ablation_table.py"), run_name="x")["main"]
+    write_arm(tmp_path, "arm-world", "world", [0.2, 0.4], 0.9)
+    args = ["--experiments", "arm-world", "--runs-dir", str(tmp_path)]
+    assert main(args + ["--protocol", "benchmark"]) == 2  # its runs hold validation.json only
+    assert "holds no runs evaluated into benchmark.json" in capsys.readouterr().err
+    assert main(args + ["--protocol", "exam"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "error: unknown protocol 'exam'; allowed: ['benchmark', 'validation']")
+    assert main(["--experiments", "nothing", "--runs-dir", str(tmp_path)]) == 2
+    assert "is not a results folder of an experiment" in capsys.readouterr().err

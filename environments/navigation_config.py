@@ -40,8 +40,10 @@ class NavigationRewardScales:
 class NavigationEnvConfig:
     """The Go1 navigation task with a moving adversarial obstacle."""
 
-    STORED_WITHOUT: ClassVar[dict[str, str]] = {"position_frame": "world"}
-    """Runs stored before ``position_frame`` existed observed world positions."""
+    STORED_WITHOUT: ClassVar[dict[str, object]] = {"position_frame": "world",
+                                                   "limit_command_rate": False}
+    """What runs stored before these fields existed used: world positions, and commands passed
+    to the gait without the rate limiter."""
 
     locomotion: LocomotionEnvConfig = LocomotionEnvConfig(
         randomization=RandomizationConfig(push_velocity=0.0, command_interval_s=1e9))

@@ -158,3 +158,12 @@ def test_a_stored_config_without_a_learner_is_a_stock_sac_run(tmp_path):
     with pytest.raises(ConfigError, match="protagonist.learner: 'stock' -> 'fast'"):
         AdversarialTrainer(fast, tmp_path)
     AdversarialTrainer(AdversarialTrainConfig(method="rarl"), tmp_path)  # the same config
+
+
+def test_a_stored_environment_without_the_newer_fields_reads_as_it_ran():
+    from environments.navigation_config import NavigationEnvConfig
+    from foundation.config import from_dict
+    old = from_dict(NavigationEnvConfig, {"layout": "training"})  # stored before both fields
+    assert old.position_frame == "world" and old.limit_command_rate is False
+    new = from_dict(NavigationEnvConfig, {"position_frame": "room", "limit_command_rate": True})
+    assert new.position_frame == "room" and new.limit_command_rate is True

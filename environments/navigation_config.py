@@ -62,10 +62,11 @@ class NavigationEnvConfig:
     the robot's position', no frame): world (x, y as simulated), room (relative to the room's
     centre, divided by its half sizes: the walls at +-1 in every room) or start (relative to
     where the episode started). See docs/navigation.md."""
-    limit_command_rate: bool = True
-    """The hierarchical agent passes its commands to the locomotion policy through a rate
-    limiter (agents/command_rate.py). Without it the shipped gait fell in 6 of 100 episodes of
-    commands changed every 0.1 s; with it in none (docs/locomotion.md)."""
+    limit_command_rate: bool = False
+    """Pass the hierarchical agent's commands to the locomotion policy through a rate limiter
+    (agents/command_rate.py). Off by default: with it the navigation policy learnt far slower;
+    without it the shipped gait falls more often under commands changed every 0.1 s
+    (docs/transfer.md, docs/locomotion.md)."""
     command_rate_limit: tuple[float, float, float] = COMMAND_RATE_LIMIT
     """The limiter's rates: vx, vy in m/s^2, wz in rad/s^2."""
     obstacle_speed: float = 0.3

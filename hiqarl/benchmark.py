@@ -171,9 +171,10 @@ def evaluate_run(run: Path, method: str, cfg: BenchmarkConfig, adversary_path: P
 def evaluate_calibration(group: Path, cfg: BenchmarkConfig, adversary_path: Path,
                          locomotion_path: Path, force: bool = False,
                          file: str = "benchmark.json") -> Iterator[str]:
-    """Play the benchmark with each calibration protagonist over ``locomotion_path``'s gait, as
-    the experiment's runs are played (same settings), into ``group/calibration/<name>/``;
-    yields one line per protagonist. Already evaluated with these settings: skipped."""
+    """Play the protocol's episodes with each calibration protagonist over
+    ``locomotion_path``'s gait, as the experiment's runs are played (same settings), into
+    ``group/calibration/<name>/<file>``; yields one line per protagonist. Already evaluated
+    with these settings: skipped."""
     settings = {**benchmark_settings(cfg, adversary_path),
                 "locomotion_policy": shown_path(locomotion_path)}
     for name, policy in CALIBRATION.items():

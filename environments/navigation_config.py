@@ -61,7 +61,7 @@ class NavigationEnvConfig:
     """The frame of the trunk position in each navigation frame (section 4.1 says 'a history of
     the robot's position', no frame): world (x, y as simulated), room (relative to the room's
     centre, divided by its half sizes: the walls at +-1 in every room) or start (relative to
-    where the episode started). See docs/navigation.md."""
+    where the episode started). Chosen on validation: docs/transfer.md."""
     limit_command_rate: bool = False
     """Pass the hierarchical agent's commands to the locomotion policy through a rate limiter
     (agents/command_rate.py). Off by default: with it the navigation policy learnt far slower;

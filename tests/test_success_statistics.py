@@ -65,11 +65,7 @@ def test_stratified_bootstrap():
 
 
 def test_the_tables_statistics_per_method():
-    import runpy
-
-    from foundation.paths import REPO_ROOT
-    seed_statistics = runpy.run_path(str(REPO_ROOT / "results" / "make_table.py"),
-                                     run_name="as_module")["seed_statistics"]
+    from hiqarl.benchmark_summary import seed_statistics
     rows = {"hiqarl": {"seeds": 3, "per_seed": [0.2, 0.4, 0.6], "successes_per_seed": [2, 4, 6],
                        "episodes_per_seed": [10, 10, 10]},
             "rarl": {"seeds": 3, "per_seed": [0.1, 0.1, 0.4], "successes_per_seed": [1, 1, 4],

@@ -107,6 +107,12 @@ class Go1Navigation(Go1Locomotion):
         self.obstacle_y = np.zeros(n)
         self.obstacle_v = np.zeros(n)
         self.static_xy = np.zeros((n, layout.n_static, 2))
+        room = layout.room
+        self._room_frame = (np.array([(room.x0 + room.x1) / 2, (room.y0 + room.y1) / 2]),
+                            np.array([(room.x1 - room.x0) / 2, (room.y1 - room.y0) / 2]))
+        """The room's centre and half sizes (``position_frame="room"``)."""
+        self.nearest_index = np.zeros(n, dtype=np.int64)
+        """The box each environment's latest frame observes as the nearest."""
         self._frames = np.zeros((n, (self.nav_cfg.history - 1) * self.k + 1, FRAME_DIM))
         self.episode_steps = np.zeros(n, dtype=np.int64)
         self.reached_ever = np.zeros(n, dtype=bool)
@@ -201,7 +207,8 @@ class Go1Navigation(Go1Locomotion):
             hit_wall=state.hit_wall, fell=fell, timeout=timeout,
             success=self.reached_ever & ~self.collided_ever & ~fell, distance=distance,
             adversary_reward=adversary_reward(state, cfg, 1.0 / self.k), reward_terms=terms,
-            position=state.position, obstacle_y=self.obstacle_y.copy(), qpos=self._qpos.copy())
+            position=state.position, obstacle_y=self.obstacle_y.copy(),
+            nearest_obstacle=self.nearest_index.copy(), qpos=self._qpos.copy())
         return self._observe(), reward, absorbing, record
 
     # ------------------------------------------------------------------ observation
@@ -252,9 +259,7 @@ class Go1Navigation(Go1Locomotion):
         """The trunk position as the navigation frame holds it (``position_frame``)."""
         frame = self.nav_cfg.position_frame
         if frame == "room":  # the walls at +-1 whatever the room's size
-            room = self.layout.room
-            centre = np.array([(room.x0 + room.x1) / 2, (room.y0 + room.y1) / 2])
-            half = np.array([(room.x1 - room.x0) / 2, (room.y1 - room.y0) / 2])
+            centre, half = self._room_frame
             return (position - centre) / half
         if frame == "start":
             return position - self.start_xy
@@ -265,10 +270,11 @@ class Go1Navigation(Go1Locomotion):
         yaw = _yaw(self._qpos[:, 3:7]) if yaw is None else yaw
         c, s = np.cos(yaw), np.sin(yaw)
         to_body = lambda v: np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], 1)
+        nearest, self.nearest_index = nearest_obstacle(position, self._obstacle_centres(),
+                                                       self.obstacle_halves)
         return np.concatenate([
             self.observed_position(position), c[:, None], s[:, None], self._lin_vel[:, :2],
-            self._ang_vel[:, 2:3], to_body(self.target - position),
-            to_body(self.nearest_obstacle_vector(position))], axis=1)
+            self._ang_vel[:, 2:3], to_body(self.target - position), to_body(nearest)], axis=1)
 
     def _observe(self) -> np.ndarray:
         loco = super()._observe()

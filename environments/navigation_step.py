@@ -45,6 +45,9 @@ class NavigationStep:
     """Trunk x, y in the world frame."""
     obstacle_y: np.ndarray
     """The moving obstacle's centre y."""
+    nearest_obstacle: np.ndarray
+    """Which box the navigation frame observes as the nearest: 0 the moving one, then the
+    static ones in placement order."""
     qpos: np.ndarray
     """The robot's generalised positions (for replay and video)."""
 

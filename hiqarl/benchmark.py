@@ -24,7 +24,7 @@ from mushroom_rl.core import Agent
 
 from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_protagonist
-from environments.navigation import Go1Navigation, nearest_obstacle
+from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
@@ -102,7 +102,7 @@ def evaluate_protagonist(protagonist: Agent, adversary: Agent,
     out = []
     for i in range(cfg.episodes):  # one at a time: the same episodes as one call for all
         r = core.run(n_episodes=1, record_trajectory=True)[0]
-        switches = nearest_switches(env, r.trajectory)
+        switches = nearest_switches(r.trajectory)
         out.append({"episode": i, "success": r.success, "reached": r.reached,
                     "collided": r.collided, "collided_with": r.collided_with, "fell": r.fell,
                     "timeout": r.timeout, "length": r.length, "return": r.protagonist_return,
@@ -112,16 +112,10 @@ def evaluate_protagonist(protagonist: Agent, adversary: Agent,
     return out
 
 
-def nearest_switches(env: Go1Navigation, trajectory: dict[str, list]) -> list[int]:
-    """The control steps of an episode just played in ``env`` (its static boxes still in
-    place) at which the nearest obstacle box, the one the protagonist observes, changed."""
-    position = np.asarray(trajectory["position"], dtype=float).reshape(-1, 2)
-    layout = env.layout
-    centres = np.zeros((len(position), 1 + layout.n_static, 2))
-    centres[:, 0, 0] = layout.moving_obstacle_x
-    centres[:, 0, 1] = trajectory["obstacle_y"]
-    centres[:, 1:] = env.static_xy[0]
-    _, nearest = nearest_obstacle(position, centres, env.obstacle_halves)
+def nearest_switches(trajectory: dict[str, list]) -> list[int]:
+    """The control steps of a recorded episode at which the nearest obstacle box, the one the
+    protagonist observes, changed (the environment's ``nearest_obstacle`` per step)."""
+    nearest = np.asarray(trajectory["nearest_obstacle"])
     return (np.nonzero(nearest[1:] != nearest[:-1])[0] + 1).tolist()
 
 

@@ -4,6 +4,7 @@ import dataclasses
 import json
 import runpy
 
+import numpy as np
 import pytest
 
 from agents.locomotion_policy import LocomotionPolicy
@@ -14,24 +15,29 @@ from hiqarl.benchmark import (BENCHMARK_ADVERSARY, BENCHMARK_ENV, BenchmarkConfi
                               evaluate_protagonist, load_adversary, nearest_switches)
 from hiqarl.benchmark_summary import nearest_switch_summary
 from hiqarl.two_agent_core import TwoAgentCore
+from test_navigation import place_robot  # pytest puts tests/ on the import path
 from launchers import evaluate, train
 
 SHORT_ENV = dataclasses.replace(BENCHMARK_ENV, episode_s=1.0)
 
 
-def test_nearest_switches_by_hand():
+def test_nearest_box_of_each_step_and_its_changes_by_hand():
     env = Go1Navigation(BENCHMARK_ENV, n_envs=1, seed=0)
     env.reset()
     env.static_xy[0] = [[-2.0, 1.0], [2.0, -1.0]]  # half sizes 0.25; the moving box 0.25 x 0.4
-    xs = [-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0]  # along y = 0, the moving box at y = 2
-    # nearest: static 1 (0.75 .. 1.06 m) up to x = -1; at x = 0 the moving box (1.6 m, the
-    # statics 1.90 m); from x = 1 static 2 (1.06 m, the moving box 1.77 m)
-    trajectory = {"position": [[x, 0.0] for x in xs], "obstacle_y": [2.0] * len(xs)}
-    assert nearest_switches(env, trajectory) == [3, 4]
-    trajectory["obstacle_y"] = [-2.0] * len(xs)  # the moving box now on static 2's side
-    # at x = 0 the moving box is 1.6 m away below, static 1 1.90 m: still a switch at 3
-    assert nearest_switches(env, trajectory) == [3, 4]
-    assert nearest_switches(env, {"position": [[-3.0, 0.0]] * 3, "obstacle_y": [2.0] * 3}) == []
+    xs = [-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0]  # along y = 0
+    # moving box at y = 2: nearest is static 1 (0.75 .. 1.06 m) up to x = -1; at x = 0 the
+    # moving box (1.6 m, the statics 1.90 m); from x = 1 static 2 (1.06 m, the moving box 1.77 m).
+    # At y = -2 the distances to the moving box are the same, mirrored: the same indices.
+    for obstacle_y in (2.0, -2.0):
+        env.obstacle_y[0] = obstacle_y
+        nearest = []
+        for x in xs:
+            place_robot(env, x, 0.0)
+            nearest.append(int(env.step(np.zeros(13))[3].nearest_obstacle))
+        assert nearest == [1, 1, 1, 0, 2, 2, 2]
+    assert nearest_switches({"nearest_obstacle": nearest}) == [3, 4]
+    assert nearest_switches({"nearest_obstacle": [1, 1, 1]}) == []
 
 
 def test_nearest_switch_summary_by_hand():
@@ -60,10 +66,11 @@ def test_episodes_played_one_at_a_time_are_the_episodes_of_one_call(locomotion_d
     adversary.deterministic = True
     core = TwoAgentCore(build_protagonist(env, gait, "swerve"), adversary, env)
     core.temperature = cfg.temperature
-    whole = core.run(n_episodes=3)
+    whole = core.run(n_episodes=3, record_trajectory=True)
     assert [e["length"] for e in out] == [r.length for r in whole]
     assert [e["return"] for e in out] == [r.protagonist_return for r in whole]
-    assert all(e["nearest_switches"] >= 0 for e in out)
+    assert [e["nearest_switches"] for e in out] == [
+        len(nearest_switches(r.trajectory)) for r in whole]
 
 
 def test_a_run_is_evaluated_in_its_own_position_frame(tmp_path):

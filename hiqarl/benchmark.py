@@ -28,7 +28,7 @@ from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
-from foundation.config import require, to_dict
+from foundation.config import from_dict, require, to_dict
 from foundation.errors import CheckpointError, StoredRunsError
 from foundation.paths import PRETRAINED_DIR, require_clone, shown_path
 from hiqarl.stored_runs import CALIBRATION_DIR, read_benchmark
@@ -82,9 +82,9 @@ training run's values of these."""
 def as_observed_by(env: NavigationEnvConfig, run: Path) -> NavigationEnvConfig:
     """``env`` with the training run's observation settings (:data:`OBSERVED_ENV_FIELDS`), so
     that the protagonist reads the evaluation room as it read its training room."""
-    stored = json.loads((run / "config.json").read_text()).get("env", {})
-    stored = {**NavigationEnvConfig.STORED_WITHOUT, **stored}
-    return dataclasses.replace(env, **{k: stored[k] for k in OBSERVED_ENV_FIELDS if k in stored})
+    trained = from_dict(NavigationEnvConfig,
+                        json.loads((run / "config.json").read_text()).get("env", {}))
+    return dataclasses.replace(env, **{k: getattr(trained, k) for k in OBSERVED_ENV_FIELDS})
 
 
 def evaluate_protagonist(protagonist: Agent, adversary: Agent,

@@ -6,7 +6,8 @@
 Each experiment is one arm: the same method and seeds trained with one config difference,
 which the table names (the keys where the arm's stored config differs from the first arm's).
 Per arm and method: the stored evaluation (``validation.json`` or ``benchmark.json``) as the
-mean over seeds with the 95 % t-interval and the stratified bootstrap interval, each seed's
+mean over seeds with the 95 % t-interval and the stratified bootstrap interval (the
+robustness table's, ``ci95``), each seed's
 success with its Wilson interval, the online training success over the last 10 iterations,
 what the first collisions hit, and each arm against the first (Welch's t test, the exact
 permutation test over seeds). The first arm's calibration protagonists (the scripted walkers)
@@ -29,7 +30,7 @@ from foundation.paths import REPO_ROOT
 from hiqarl.benchmark import PROTOCOLS
 from hiqarl.benchmark_summary import COLLISIONS, SWITCH_WINDOW_S, ci_text, summarise
 from hiqarl.stored_runs import CALIBRATION_LABELS, LABELS, METHOD_ORDER, read_log, run_folders
-from hiqarl.success_statistics import permutation_test, stratified_bootstrap_interval, welch_test
+from hiqarl.success_statistics import permutation_test, welch_test
 
 LAST_ITERATIONS = 10
 """Training success is the mean online success rate of each run's last iterations."""
@@ -85,8 +86,6 @@ def ablation(groups: list[Path], file: str) -> dict[str, Any]:
             row.pop("hiqarl_vs_this", None)
             row["training_success_per_seed"] = training_success(folders[method])
             row["training_success"] = float(np.mean(row["training_success_per_seed"]))
-            row["bootstrap_ci95"] = (None if (ci := stratified_bootstrap_interval(
-                [row["per_seed"]])) is None else list(ci))
             first = arms[0]["methods"].get(method) if arms else None
             if first is not None and min(len(first["per_seed"]), len(row["per_seed"])) >= 2:
                 row["vs_first_arm"] = {"welch": welch_test(row["per_seed"], first["per_seed"]),
@@ -128,7 +127,7 @@ def markdown(table: dict[str, Any]) -> str:
             lines.append(f"| `{arm['experiment']}` | {diff} | {LABELS[method]} | "
                          f"{r['seeds']} x {episodes} | {r['training_success']:.2f} | "
                          f"{r['mean']:.2f} | {ci_text(r['t_ci95'])} | "
-                         f"{ci_text(r['bootstrap_ci95'])} | {seeds} | {vs_text} |")
+                         f"{ci_text(r['ci95'])} | {seeds} | {vs_text} |")
     calibration = arms[0].get("calibration", {})
     for name, c in calibration.items():
         lines.append(f"| calibration | - | {CALIBRATION_LABELS[name]} | 1 x {c['episodes']} | - | "

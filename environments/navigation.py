@@ -13,7 +13,8 @@ Observation, three blocks (slices :attr:`loco_slice`, :attr:`nav_slice`, :attr:`
   * navigation (history x 11): per frame, current first, frames one navigation step apart:
     trunk x, y (in the frame ``position_frame`` names), cos yaw, sin yaw, body-frame velocity
     vx, vy, yaw rate, target position in the body frame (2), vector to the closest point of the
-    nearest obstacle box in the body frame (2);
+    nearest obstacle box in the body frame (2); with ``observe_walls`` also the vector to the
+    closest point of the nearest wall in the body frame (2; history x 13 then);
   * adversary (6): robot position relative to the obstacle (2), obstacle y and y-velocity, target
     position relative to the obstacle (2).
 
@@ -40,6 +41,8 @@ from environments.navigation_rewards import NavState, adversary_reward, navigati
 from environments.navigation_step import NavigationStep
 
 FRAME_DIM = 11
+"""Values per navigation frame (:data:`WALL_DIM` more with ``observe_walls``)."""
+WALL_DIM = 2
 ADV_OBS_DIM = 6
 ADV_OBSTACLE_Y = 2
 """Where the obstacle's y lies in the adversary's block of the observation."""
@@ -113,11 +116,16 @@ class Go1Navigation(Go1Locomotion):
         """The room's centre and half sizes (``position_frame="room"``)."""
         self.nearest_index = np.zeros(n, dtype=np.int64)
         """The box each environment's latest frame observes as the nearest."""
-        self._frames = np.zeros((n, (self.nav_cfg.history - 1) * self.k + 1, FRAME_DIM))
+        self.frame_dim = FRAME_DIM + (WALL_DIM if self.nav_cfg.observe_walls else 0)
+        """Values per navigation frame."""
+        self._wall_boxes = (np.array([[w.x, w.y] for w in layout.walls]),
+                            np.array([[w.hx, w.hy] for w in layout.walls]))
+        """The walls' centres and half sizes (``observe_walls``)."""
+        self._frames = np.zeros((n, (self.nav_cfg.history - 1) * self.k + 1, self.frame_dim))
         self.episode_steps = np.zeros(n, dtype=np.int64)
         self.reached_ever = np.zeros(n, dtype=bool)
         self.collided_ever = np.zeros(n, dtype=bool)
-        nav_dim = self.nav_cfg.history * FRAME_DIM
+        nav_dim = self.nav_cfg.history * self.frame_dim
         self.loco_slice = slice(0, LOCO_OBS_DIM)
         self.nav_slice = slice(LOCO_OBS_DIM, LOCO_OBS_DIM + nav_dim)
         self.adv_slice = slice(LOCO_OBS_DIM + nav_dim, LOCO_OBS_DIM + nav_dim + ADV_OBS_DIM)
@@ -272,9 +280,14 @@ class Go1Navigation(Go1Locomotion):
         to_body = lambda v: np.stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]], 1)
         nearest, self.nearest_index = nearest_obstacle(position, self._obstacle_centres(),
                                                        self.obstacle_halves)
-        return np.concatenate([
-            self.observed_position(position), c[:, None], s[:, None], self._lin_vel[:, :2],
-            self._ang_vel[:, 2:3], to_body(self.target - position), to_body(nearest)], axis=1)
+        parts = [self.observed_position(position), c[:, None], s[:, None], self._lin_vel[:, :2],
+                 self._ang_vel[:, 2:3], to_body(self.target - position), to_body(nearest)]
+        if self.nav_cfg.observe_walls:  # the walls as boxes: outside each, the closest point
+            centres, halves = self._wall_boxes  # of a box is on its face towards the robot
+            wall = nearest_obstacle(position, np.broadcast_to(centres, (len(position),) +
+                                                              centres.shape), halves)[0]
+            parts.append(to_body(wall))
+        return np.concatenate(parts, axis=1)
 
     def _observe(self) -> np.ndarray:
         loco = super()._observe()

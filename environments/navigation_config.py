@@ -41,9 +41,10 @@ class NavigationEnvConfig:
     """The Go1 navigation task with a moving adversarial obstacle."""
 
     STORED_WITHOUT: ClassVar[dict[str, object]] = {"position_frame": "world",
-                                                   "limit_command_rate": False}
-    """What runs stored before these fields existed used: world positions, and commands passed
-    to the gait without the rate limiter."""
+                                                   "limit_command_rate": False,
+                                                   "observe_walls": False}
+    """What runs stored before these fields existed used: world positions, commands passed
+    to the gait without the rate limiter, and no wall in the observation."""
 
     locomotion: LocomotionEnvConfig = LocomotionEnvConfig(
         randomization=RandomizationConfig(push_velocity=0.0, command_interval_s=1e9))
@@ -62,6 +63,9 @@ class NavigationEnvConfig:
     the robot's position', no frame): world (x, y as simulated), room (relative to the room's
     centre, divided by its half sizes: the walls at +-1 in every room) or start (relative to
     where the episode started). Chosen on validation: docs/transfer.md."""
+    observe_walls: bool = False
+    """Add to each navigation frame the body-frame vector to the closest point of the nearest
+    wall (2 values). Off by default: section 4.1's state has no walls (docs/deviations.md)."""
     limit_command_rate: bool = False
     """Pass the hierarchical agent's commands to the locomotion policy through a rate limiter
     (agents/command_rate.py). Off by default: with it the navigation policy learnt far slower;

@@ -74,7 +74,7 @@ PROTOCOLS: dict[str, tuple[str, BenchmarkConfig]] = {
 }
 """Each fixed-adversary protocol: the file a run folder keeps its outcomes in, and its settings
 (same room, adversary and rules; the validation draws other episodes)."""
-OBSERVED_ENV_FIELDS = ("position_frame", "history", "nav_hz")
+OBSERVED_ENV_FIELDS = ("position_frame", "observe_walls", "history", "nav_hz")
 """What a protagonist observes of its environment beyond the room: it is evaluated with its
 training run's values of these."""
 

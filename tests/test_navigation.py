@@ -180,6 +180,27 @@ def test_position_frames_by_hand(layout):
     assert frames["world"][2:] == pytest.approx(frames["start"][2:])
 
 
+@pytest.mark.parametrize("pose, yaw, wall_in_body", [
+    ((1.0, -1.5), 0.0, (0.0, -0.5)),          # 0.5 m above the wall at y = -2, facing +x
+    ((1.0, -1.5), math.pi / 2, (-0.5, 0.0)),  # the same, facing +y: the wall behind the robot
+    ((3.7, 1.9), 0.0, (0.0, 0.1)),            # the y = 2 wall (0.1 m) nearer than x = 4 (0.3 m)
+    ((-3.5, 0.2), math.pi, (0.5, 0.0)),       # 0.5 m from x = -4, facing it
+])
+def test_wall_vector_by_hand(pose, yaw, wall_in_body):
+    """With ``observe_walls`` each frame ends with the body-frame vector to the closest point
+    of the nearest wall: the training room's walls are the lines x = +-4, y = +-2."""
+    env = Go1Navigation(NavigationEnvConfig(observe_walls=True), seed=3)
+    obs = env.reset()
+    assert env.frame_dim == FRAME_DIM + 2 and len(obs[env.nav_slice]) == 3 * (FRAME_DIM + 2)
+    place_robot(env, *pose, yaw=yaw)
+    frame = env._frame()[0]
+    assert frame[FRAME_DIM:] == pytest.approx(wall_in_body, abs=1e-9)
+    plain = Go1Navigation(NavigationEnvConfig(), seed=3)
+    plain.reset()
+    place_robot(plain, *pose, yaw=yaw)
+    assert frame[:FRAME_DIM] == pytest.approx(plain._frame()[0])  # the other entries unchanged
+
+
 def test_unknown_position_frame_is_refused():
     with pytest.raises(ConfigError, match="position_frame='body' is not a frame; allowed: "
                                           r"\['world', 'room', 'start'\]"):

@@ -12,11 +12,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from foundation.errors import HiqarlError
 from hiqarl.adversarial_training import preset
+from hiqarl.command_arguments import reports_refusals
 from hiqarl.training_throughput import VARIANTS, measure, ratio_table
 
 
+@reports_refusals
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -29,11 +30,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--steps {args.steps} must be >= 2 and --rounds {args.rounds} >= 1")
     if "stock" not in args.variants:
         parser.error("--variants must include stock (the baseline of the ratios)")
-    try:
-        cfg = preset(args.config)
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    cfg = preset(args.config)
     rates = measure(cfg, tuple(args.variants), args.steps, args.rounds)
     print(f"control steps/s, {args.config} preset, one environment, one torch thread, "
           f"{args.rounds} rounds of {args.steps} steps (medians)")

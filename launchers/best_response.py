@@ -17,19 +17,25 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from foundation.errors import ConfigError, HiqarlError
 from foundation.paths import PRETRAINED_DIR, RUNS_DIR
 from hiqarl.benchmark import BENCHMARK_ADVERSARY, BenchmarkConfig, load_adversary
 from hiqarl.best_response import BestResponseConfig, evaluate_best_responses
-from hiqarl.methods import METHODS
+from hiqarl.command_arguments import (
+    add_jobs,
+    add_methods,
+    check_jobs,
+    check_methods,
+    reports_refusals,
+)
 
 
+@reports_refusals
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--experiment", default="quick")
     parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
-    parser.add_argument("--methods", nargs="+", default=list(METHODS))
+    add_methods(parser)
     parser.add_argument("--episodes", type=int, default=BestResponseConfig.episodes,
                         help="training episodes of each best response")
     parser.add_argument("--start", default=BestResponseConfig.start,
@@ -40,26 +46,19 @@ def main(argv: list[str] | None = None) -> int:
                         help="the gait of the calibration protagonists")
     parser.add_argument("--no-calibration", action="store_true")
     parser.add_argument("--force", action="store_true")
-    parser.add_argument("--jobs", type=int, default=1)
+    add_jobs(parser)
     args = parser.parse_args(argv)
-    try:
-        unknown = sorted(set(args.methods) - set(METHODS))
-        if unknown:
-            raise ConfigError(f"unknown method(s) {unknown}; allowed: {list(METHODS)}")
-        if args.jobs < 1:
-            raise ConfigError(f"--jobs {args.jobs} must be >= 1")
-        cfg = BestResponseConfig(episodes=args.episodes, start=args.start)
-        cfg.validate()
-        benchmark = dataclasses.replace(BenchmarkConfig(), episodes=args.benchmark_episodes)
-        benchmark.validate()
-        load_adversary(args.adversary)  # fail before any work
-        for line in evaluate_best_responses(args.runs_dir / args.experiment, args.methods, cfg,
-                                            benchmark, args.adversary, args.locomotion,
-                                            not args.no_calibration, args.force, args.jobs):
-            print(line)
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    check_methods(args.methods)
+    check_jobs(args.jobs)
+    cfg = BestResponseConfig(episodes=args.episodes, start=args.start)
+    cfg.validate()
+    benchmark = dataclasses.replace(BenchmarkConfig(), episodes=args.benchmark_episodes)
+    benchmark.validate()
+    load_adversary(args.adversary)  # fail before any work
+    for line in evaluate_best_responses(args.runs_dir / args.experiment, args.methods, cfg,
+                                        benchmark, args.adversary, args.locomotion,
+                                        not args.no_calibration, args.force, args.jobs):
+        print(line)
     return 0
 
 

@@ -16,12 +16,14 @@ from pathlib import Path
 
 from environments.navigation_config import NavigationEnvConfig
 from foundation.config import from_dict
-from foundation.errors import ConfigError, HiqarlError, StoredRunsError
+from foundation.errors import StoredRunsError
 from foundation.paths import RUNS_DIR
+from hiqarl.command_arguments import add_jobs, check_jobs, reports_refusals
 from hiqarl.cross_play import CrossPlayConfig, cross_play
 from hiqarl.stored_runs import run_folders
 
 
+@reports_refusals
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -29,26 +31,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
     parser.add_argument("--episodes", type=int, default=CrossPlayConfig.episodes)
     parser.add_argument("--force", action="store_true")
-    parser.add_argument("--jobs", type=int, default=1)
+    add_jobs(parser)
     args = parser.parse_args(argv)
-    try:
-        if args.jobs < 1:
-            raise ConfigError(f"--jobs {args.jobs} must be >= 1")
-        group = args.runs_dir / args.experiment
-        runs = run_folders(group)
-        if not runs:
-            raise StoredRunsError(f"{group} holds no finished runs")
-        first = next(r for method_runs in runs.values() for r in method_runs)
-        trained = from_dict(NavigationEnvConfig,
-                            json.loads((first / "config.json").read_text())["env"])
-        env = dataclasses.replace(trained, terminate_on_collision=True, terminate_on_reach=True)
-        cfg = CrossPlayConfig(episodes=args.episodes, env=env)
-        cfg.validate()
-        for line in cross_play(group, runs, cfg, args.force, args.jobs):
-            print(line)
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    check_jobs(args.jobs)
+    group = args.runs_dir / args.experiment
+    runs = run_folders(group)
+    if not runs:
+        raise StoredRunsError(f"{group} holds no finished runs")
+    first = next(r for method_runs in runs.values() for r in method_runs)
+    trained = from_dict(NavigationEnvConfig, json.loads((first / "config.json").read_text())["env"])
+    env = dataclasses.replace(trained, terminate_on_collision=True, terminate_on_reach=True)
+    cfg = CrossPlayConfig(episodes=args.episodes, env=env)
+    cfg.validate()
+    for line in cross_play(group, runs, cfg, args.force, args.jobs):
+        print(line)
     return 0
 
 

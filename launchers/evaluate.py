@@ -23,7 +23,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from foundation.errors import ConfigError, HiqarlError
+from foundation.errors import ConfigError
 from foundation.paths import PRETRAINED_DIR, RUNS_DIR
 from hiqarl.benchmark import (
     BENCHMARK_ADVERSARY,
@@ -32,15 +32,22 @@ from hiqarl.benchmark import (
     evaluate_experiment,
     load_adversary,
 )
-from hiqarl.methods import METHODS
+from hiqarl.command_arguments import (
+    add_jobs,
+    add_methods,
+    check_jobs,
+    check_methods,
+    reports_refusals,
+)
 
 
+@reports_refusals
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--experiment", default="quick")
     parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
-    parser.add_argument("--methods", nargs="+", default=list(METHODS))
+    add_methods(parser)
     parser.add_argument("--protocol", default="benchmark",
                         help=f"one of {list(PROTOCOLS)}: which episodes, and which file")
     parser.add_argument("--episodes", type=int, default=None,
@@ -54,39 +61,28 @@ def main(argv: list[str] | None = None) -> int:
                         help="evaluate the scripted calibration protagonists alone")
     parser.add_argument("--locomotion", type=Path, default=PRETRAINED_DIR / "locomotion",
                         help="the gait of the calibration protagonists")
-    parser.add_argument("--jobs", type=int, default=1, help="runs evaluated in parallel processes")
+    add_jobs(parser, text="runs evaluated in parallel processes")
     args = parser.parse_args(argv)
-    try:
-        unknown = sorted(set(args.methods) - set(METHODS))
-        if unknown:
-            raise ConfigError(f"unknown method(s) {unknown}; allowed: {list(METHODS)}")
-        if args.jobs < 1:
-            raise ConfigError(f"--jobs {args.jobs} must be >= 1")
-        if args.no_calibration and args.only_calibration:
-            raise ConfigError("--no-calibration and --only-calibration exclude each other")
-        if args.protocol not in PROTOCOLS:
-            raise ConfigError(f"unknown protocol {args.protocol!r}; allowed: {list(PROTOCOLS)}")
-        file, cfg = PROTOCOLS[args.protocol]
-        if args.episodes is not None:
-            cfg = dataclasses.replace(cfg, episodes=args.episodes)
-        cfg.validate()
-        load_adversary(args.adversary)  # fail before any work
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    try:
-        group = args.runs_dir / args.experiment
-        if not args.only_calibration:
-            for line in evaluate_experiment(group, args.methods, cfg, args.adversary, args.force,
-                                            args.jobs, file):
-                print(line)
-        if not args.no_calibration:
-            for line in evaluate_calibration(group, cfg, args.adversary, args.locomotion,
-                                             args.force, file):
-                print(line)
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    check_methods(args.methods)
+    check_jobs(args.jobs)
+    if args.no_calibration and args.only_calibration:
+        raise ConfigError("--no-calibration and --only-calibration exclude each other")
+    if args.protocol not in PROTOCOLS:
+        raise ConfigError(f"unknown protocol {args.protocol!r}; allowed: {list(PROTOCOLS)}")
+    file, cfg = PROTOCOLS[args.protocol]
+    if args.episodes is not None:
+        cfg = dataclasses.replace(cfg, episodes=args.episodes)
+    cfg.validate()
+    load_adversary(args.adversary)  # fail before any work
+    group = args.runs_dir / args.experiment
+    if not args.only_calibration:
+        for line in evaluate_experiment(group, args.methods, cfg, args.adversary, args.force,
+                                        args.jobs, file):
+            print(line)
+    if not args.no_calibration:
+        for line in evaluate_calibration(group, cfg, args.adversary, args.locomotion,
+                                         args.force, file):
+            print(line)
     return 0
 
 

@@ -24,12 +24,13 @@ from agents.locomotion_policy import LocomotionPolicy
 from environments.navigation_config import NavigationEnvConfig
 from environments.navigation_layouts import LAYOUTS
 from foundation.config import override, parse_overrides
-from foundation.errors import HiqarlError
 from foundation.paths import PRETRAINED_DIR
 from hiqarl.benchmark import BenchmarkConfig
+from hiqarl.command_arguments import reports_refusals
 from hiqarl.episode_playback import draw_episode, film_episode, play_episode
 
 
+@reports_refusals
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -48,22 +49,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--video", type=Path, default=None, help="GIF file")
     parser.add_argument("overrides", nargs="*", help="navigation config overrides key=value")
     args = parser.parse_args(argv)
-    try:
-        if args.benchmark:
-            bench = BenchmarkConfig()
-            cfg = override(bench.env, parse_overrides(args.overrides))
-            seed = bench.seed if args.seed is None else args.seed
-            temperature = bench.temperature if args.temperature is None else args.temperature
-        else:
-            cfg = override(NavigationEnvConfig(), {"layout": args.layout,
-                                                    **parse_overrides(args.overrides)})
-            seed = 0 if args.seed is None else args.seed
-            temperature = args.temperature
-        episode = play_episode(cfg, seed, LocomotionPolicy.load(args.locomotion),
-                               args.navigation, args.adversary, temperature)
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    if args.benchmark:
+        bench = BenchmarkConfig()
+        cfg = override(bench.env, parse_overrides(args.overrides))
+        seed = bench.seed if args.seed is None else args.seed
+        temperature = bench.temperature if args.temperature is None else args.temperature
+    else:
+        cfg = override(NavigationEnvConfig(), {"layout": args.layout,
+                                                **parse_overrides(args.overrides)})
+        seed = 0 if args.seed is None else args.seed
+        temperature = args.temperature
+    episode = play_episode(cfg, seed, LocomotionPolicy.load(args.locomotion),
+                           args.navigation, args.adversary, temperature)
     record = episode.record
     draw_episode(episode, args.output,
                  title=f"{cfg.layout}, seed {seed}, nav={Path(args.navigation).name}, "

@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from agents.locomotion_policy import LocomotionPolicy
-from foundation.errors import ConfigError, HiqarlError
+from foundation.errors import ConfigError
 from foundation.paths import REPO_ROOT
 from hiqarl.adversarial_training import trainer_for
 from hiqarl.benchmark import (
@@ -29,9 +29,11 @@ from hiqarl.benchmark import (
     evaluate_experiment,
     load_adversary,
 )
+from hiqarl.command_arguments import reports_refusals
 from hiqarl.episode_playback import draw_episode, play_episode
 
 
+@reports_refusals
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -42,15 +44,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     runs = args.output / "runs"
     picture = args.output / "benchmark_episode.png"
-    try:
-        if args.seed < 0 or args.episodes < 1:
-            raise ConfigError(f"--seed {args.seed} must be >= 0 and --episodes {args.episodes} >= 1")
-        trainer = trainer_for("hiqarl", args.seed, "quick", args.overrides, None, runs)
-        bench = BenchmarkConfig(episodes=args.episodes)
-        load_adversary(BENCHMARK_ADVERSARY)
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    if args.seed < 0 or args.episodes < 1:
+        raise ConfigError(f"--seed {args.seed} must be >= 0 and --episodes {args.episodes} >= 1")
+    trainer = trainer_for("hiqarl", args.seed, "quick", args.overrides, None, runs)
+    bench = BenchmarkConfig(episodes=args.episodes)
+    load_adversary(BENCHMARK_ADVERSARY)
     if trainer.finished:
         print(f"{trainer.run.path} is finished; nothing to do")
     trainer.train(quiet=True, command=["python", "launchers/quickstart.py"] + (

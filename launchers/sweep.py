@@ -23,17 +23,24 @@ from pathlib import Path
 
 from foundation.atomic_io import atomic_write_json, atomic_write_text
 from foundation.config import parse_seed
-from foundation.errors import ConfigError, HiqarlError
 from foundation.paths import RUNS_DIR
-from hiqarl.methods import METHODS
-from hiqarl.sweep import (plan, queued_run_dirs, record_submission, run_local, sbatch_script,
-                          slurm_parameters, submit)
+from hiqarl.command_arguments import add_methods, check_jobs, check_methods, reports_refusals
+from hiqarl.sweep import (
+    plan,
+    queued_run_dirs,
+    record_submission,
+    run_local,
+    sbatch_script,
+    slurm_parameters,
+    submit,
+)
 
 
+@reports_refusals
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--methods", nargs="+", default=list(METHODS))
+    add_methods(parser)
     parser.add_argument("--seeds", nargs="+", default=["0", "1", "2"])
     parser.add_argument("--config", default="quick")
     parser.add_argument("--experiment", default=None)
@@ -53,17 +60,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dry-run", action="store_true")
     parser.add_argument("overrides", nargs="*", help="config overrides key=value")
     args = parser.parse_args(argv)
-    try:
-        if args.jobs < 1:
-            raise ConfigError(f"--jobs {args.jobs} must be >= 1")
-        seeds = [parse_seed(s) for s in args.seeds]
-        tasks = plan(args.methods, seeds, args.config, args.overrides, args.experiment,
-                     args.runs_dir)
-        group = args.runs_dir / (args.experiment or args.config)
-        params = slurm_parameters(args) if args.backend == "slurm" else {}
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    check_methods(args.methods)
+    check_jobs(args.jobs)
+    seeds = [parse_seed(s) for s in args.seeds]
+    tasks = plan(args.methods, seeds, args.config, args.overrides, args.experiment,
+                 args.runs_dir)
+    group = args.runs_dir / (args.experiment or args.config)
+    params = slurm_parameters(args) if args.backend == "slurm" else {}
     queued = queued_run_dirs(group / "slurm")
     for t in tasks:
         t["running"] = t["running"] or t["run_dir"] in queued
@@ -91,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         message, job_ids = submit(group / "slurm", params, [t["command"] for t in todo])
-    except (HiqarlError, RuntimeError) as err:
+    except RuntimeError as err:  # submitit's refusal
         print(f"error: {err}", file=sys.stderr)
         return 2
     record_submission(group / "slurm", job_ids, [t["run_dir"] for t in todo])

@@ -16,12 +16,13 @@ import sys
 from pathlib import Path
 
 from foundation.config import parse_seed
-from foundation.errors import HiqarlError
 from foundation.paths import RUNS_DIR
 from hiqarl.adversarial_training import PRESETS, trainer_for
+from hiqarl.command_arguments import reports_refusals
 from hiqarl.methods import METHODS
 
 
+@reports_refusals
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -33,20 +34,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quiet", action="store_true")
     parser.add_argument("overrides", nargs="*", help="config overrides key=value")
     args = parser.parse_args(argv)
-    try:
-        trainer = trainer_for(args.method, parse_seed(args.seed), args.config, args.overrides,
-                              args.experiment, args.runs_dir)
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    trainer = trainer_for(args.method, parse_seed(args.seed), args.config, args.overrides,
+                          args.experiment, args.runs_dir)
     if trainer.finished:
         print(f"{trainer.run.path} is finished; nothing to do")
     command = ["python", "launchers/train.py"] + (argv if argv is not None else sys.argv[1:])
     try:
         summary = trainer.train(quiet=args.quiet, command=command)
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
     except OSError as err:  # a read-only or full disk, a folder that vanished
         print(f"error: cannot write the run folder {trainer.run.path}: {err}", file=sys.stderr)
         return 2

@@ -21,12 +21,16 @@ import numpy as np
 
 from agents.locomotion_policy import LocomotionPolicy
 from foundation.atomic_io import atomic_write_text
-from foundation.errors import HiqarlError
 from foundation.paths import PRETRAINED_DIR
 from hiqarl.benchmark import BENCHMARK_ADVERSARY
-from hiqarl.benchmark_adversary import BenchmarkAdversaryConfig, train_benchmark_adversary
+from hiqarl.benchmark_adversary import (
+    BenchmarkAdversaryConfig,
+    train_benchmark_adversary,
+)
+from hiqarl.command_arguments import reports_refusals
 
 
+@reports_refusals
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -39,14 +43,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="protagonists trained against in turn: straight, swerve and run "
                              "folders of seeds no reported table holds")
     args = parser.parse_args(argv)
-    try:
-        cfg = BenchmarkAdversaryConfig(episodes=args.episodes, seed=args.seed,
-                                       episode_s=args.episode_s, pool=tuple(args.pool))
-        cfg.validate()
-        locomotion = LocomotionPolicy.load(args.locomotion)
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    cfg = BenchmarkAdversaryConfig(episodes=args.episodes, seed=args.seed,
+                                   episode_s=args.episode_s, pool=tuple(args.pool))
+    cfg.validate()
+    locomotion = LocomotionPolicy.load(args.locomotion)
     rows = train_benchmark_adversary(cfg, locomotion, args.output)
     command = ["python", "launchers/train_benchmark_adversary.py"] + (
         argv if argv is not None else sys.argv[1:])

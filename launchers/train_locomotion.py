@@ -15,9 +15,14 @@ import sys
 from pathlib import Path
 
 from foundation.config import ConfigError, override, parse_overrides
-from foundation.errors import HiqarlError
 from foundation.paths import REPO_ROOT
-from hiqarl.locomotion_training import PRESETS, LocomotionTrainConfig, LocomotionTrainer, preset
+from hiqarl.command_arguments import reports_refusals
+from hiqarl.locomotion_training import (
+    PRESETS,
+    LocomotionTrainConfig,
+    LocomotionTrainer,
+    preset,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -42,23 +47,16 @@ def resolve_config(args: argparse.Namespace) -> LocomotionTrainConfig:
     return override(preset(args.config), {**parse_overrides(args.overrides), "seed": args.seed})
 
 
+@reports_refusals
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    try:
-        cfg = resolve_config(args)
-        run_dir = args.run_dir or REPO_ROOT / "results" / "runs" / "locomotion" / "ppo" / f"seed-{args.seed}"
-        trainer = LocomotionTrainer(cfg, run_dir, extend=args.extend)
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    cfg = resolve_config(args)
+    run_dir = args.run_dir or REPO_ROOT / "results" / "runs" / "locomotion" / "ppo" / f"seed-{args.seed}"
+    trainer = LocomotionTrainer(cfg, run_dir, extend=args.extend)
     command = ["python", "launchers/train_locomotion.py"] + (argv if argv is not None else sys.argv[1:])
     if trainer.finished:
         print(f"{run_dir} is finished; nothing to do")
-    try:
-        summary = trainer.train(quiet=args.quiet, command=command)
-    except HiqarlError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    summary = trainer.train(quiet=args.quiet, command=command)
     print(f"done: {summary}")
     if args.export:
         shutil.copytree(run_dir / "policy", args.export, dirs_exist_ok=True)

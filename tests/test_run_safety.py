@@ -141,10 +141,21 @@ def test_evaluating_a_misspelled_or_empty_experiment_fails(tmp_path, capsys):
     assert len(err) == 1 and "holds no run folders" in err[0]
 
 
-def test_sweep_refuses_zero_jobs(tmp_path, capsys):
-    from launchers import sweep
-    assert sweep.main(["--jobs", "0", "--runs-dir", str(tmp_path)]) == 2
-    assert "--jobs 0 must be >= 1" in capsys.readouterr().err
+_BAD_JOBS = (["--jobs", "0"], "--jobs 0 must be >= 1")
+_BAD_METHODS = (["--methods", "hiqarl", "qarl"],
+                "unknown method(s) ['qarl']; allowed: ['hiqarl', 'rarl', 'static', 'random']")
+
+
+@pytest.mark.parametrize("launcher, argv, words", [  # cross-play plays every method it finds
+    (launcher, *bad) for launcher in ("sweep", "evaluate", "best_response", "cross_play")
+    for bad in ((_BAD_JOBS, _BAD_METHODS) if launcher != "cross_play" else (_BAD_JOBS,))])
+def test_launchers_refuse_bad_jobs_and_methods_in_one_line(launcher, argv, words, tmp_path, capsys):
+    """Every launcher with these arguments refuses them the same way, before any work."""
+    import importlib
+    main = importlib.import_module(f"launchers.{launcher}").main
+    assert main(argv + ["--runs-dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0] == f"error: {words}"
 
 
 def test_a_resume_refuses_a_log_that_lacks_rows_and_drops_a_half_written_one(tmp_path):

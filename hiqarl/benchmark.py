@@ -31,7 +31,7 @@ from foundation.checkpoint import load_saved_agent
 from foundation.config import from_dict, require, to_dict
 from foundation.errors import CheckpointError, StoredRunsError
 from foundation.paths import PRETRAINED_DIR, require_clone, shown_path
-from hiqarl.stored_runs import CALIBRATION_DIR, read_benchmark
+from hiqarl.stored_runs import CALIBRATION_DIR, comparable_settings, read_benchmark
 from hiqarl.two_agent_core import TwoAgentCore
 
 BENCHMARK_ADVERSARY = PRETRAINED_DIR / "benchmark_adversary"
@@ -105,7 +105,8 @@ def evaluate_protagonist(protagonist: Agent, adversary: Agent,
         switches = nearest_switches(r.trajectory)
         out.append({"episode": i, "success": r.success, "reached": r.reached,
                     "collided": r.collided, "collided_with": r.collided_with, "fell": r.fell,
-                    "timeout": r.timeout, "length": r.length, "return": r.protagonist_return,
+                    "timeout": r.timeout, "length": r.length,
+                    "duration_s": round(r.length * env._dt, 4), "return": r.protagonist_return,
                     "nearest_switches": len(switches),
                     "last_switch_s": (None if not switches else
                                       round((r.length - 1 - switches[-1]) * env._dt, 4))})
@@ -173,8 +174,8 @@ def evaluate_calibration(group: Path, cfg: BenchmarkConfig, adversary_path: Path
                 "locomotion_policy": shown_path(locomotion_path)}
     for name, policy in CALIBRATION.items():
         folder = group / CALIBRATION_DIR / name
-        if (folder / file).exists() and not force and (
-                read_benchmark(folder, file) or {}).get("settings") == settings:
+        if (folder / file).exists() and not force and comparable_settings(
+                (read_benchmark(folder, file) or {}).get("settings")) == settings:
             yield f"{folder}: already evaluated"
             continue
         env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
@@ -204,8 +205,8 @@ def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,
             out = run / file
             if not (run / "done.json").exists():
                 yield f"{run}: not finished, skipped"
-            elif out.exists() and not force and (read_benchmark(run, file) or {}).get(
-                    "settings") == settings:
+            elif out.exists() and not force and comparable_settings(
+                    (read_benchmark(run, file) or {}).get("settings")) == settings:
                 yield f"{run}: already evaluated"
             else:
                 todo.append((run, method))

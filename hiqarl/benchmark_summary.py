@@ -71,7 +71,8 @@ def ci_text(ci: list[float] | None, fmt: str = "[{:.2f}, {:.2f}]") -> str:
 
 
 CONTROL_DT = Go1SimConfig().control_dt
-"""Seconds per control step, the unit of an episode's stored length."""
+"""Seconds per control step of episodes stored with their length alone (no ``duration_s``):
+the default, the only control period those runs could use."""
 SWITCH_WINDOW_S = 1.0
 """A change of the nearest box this long before an obstacle collision counts as preceding it."""
 
@@ -85,12 +86,12 @@ def nearest_switch_summary(episodes: list[dict]) -> dict[str, float] | None:
     if not episodes or not all("last_switch_s" in e for e in episodes):
         return None
     hits = [e for e in episodes if e["collided_with"] in ("moving_obstacle", "static_obstacle")]
-    steps = sum(e["length"] for e in episodes)
+    seconds = sum(e.get("duration_s", e["length"] * CONTROL_DT) for e in episodes)
     return {"obstacle_collisions": len(hits),
             "switch_before_collision": (float(np.mean([
                 e["last_switch_s"] is not None and e["last_switch_s"] <= SWITCH_WINDOW_S
                 for e in hits])) if hits else None),
-            "switches_per_s": sum(e["nearest_switches"] for e in episodes) / (steps * CONTROL_DT)}
+            "switches_per_s": sum(e["nearest_switches"] for e in episodes) / seconds}
 
 
 def episode_diagnostics(episodes: list[dict]) -> dict[str, Any]:

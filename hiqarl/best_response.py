@@ -33,7 +33,7 @@ from foundation.config import require, to_dict
 from foundation.paths import repo_path, shown_path
 from hiqarl.benchmark import (CALIBRATION, BenchmarkConfig, as_observed_by, benchmark_settings,
                               evaluate_protagonist, load_adversary, success_rate)
-from hiqarl.stored_runs import CALIBRATION_DIR
+from hiqarl.stored_runs import CALIBRATION_DIR, comparable_settings
 from hiqarl.benchmark_adversary import plateau_episode, train_adversary_against, training_env
 from hiqarl.two_agent_core import TwoAgentCore
 
@@ -157,8 +157,8 @@ def evaluate_best_responses(group: Path, methods: list[str], cfg: BestResponseCo
         stored = folder / RESULT_FILE
         if not source.startswith(CALIBRATION_DIR) and not (folder / "done.json").exists():
             yield f"{folder}: not finished, skipped"
-        elif stored.exists() and not force and json.loads(stored.read_text()).get(
-                "settings") == settings:
+        elif stored.exists() and not force and comparable_settings(
+                json.loads(stored.read_text()).get("settings")) == settings:
             yield f"{folder}: best response already evaluated"
         else:
             folder.mkdir(parents=True, exist_ok=True)

@@ -29,6 +29,7 @@ from foundation.config import require, to_dict
 from foundation.errors import StoredRunsError
 from hiqarl.benchmark import success_rate
 from hiqarl.methods import METHODS
+from hiqarl.stored_runs import comparable_settings
 from hiqarl.two_agent_core import TwoAgentCore
 
 RESULT_FILE = "cross_play.json"
@@ -108,7 +109,7 @@ def cross_play(group: Path, runs: dict[str, list[Path]], cfg: CrossPlayConfig,
     stored = group / RESULT_FILE
     if stored.exists() and not force:
         old = json.loads(stored.read_text())
-        if old.get("settings") == settings and [r["pair"] for r in old["pairs"]] == key:
+        if comparable_settings(old.get("settings")) == settings and [r["pair"] for r in old["pairs"]] == key:
             yield f"{stored}: already played"
             return
     if jobs > 1 and len(todo) > 1:

@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from environments.navigation_config import NavigationEnvConfig
+from foundation.config import from_dict, to_dict
 from foundation.errors import StoredRunsError
 from foundation.paths import REPO_ROOT
 from hiqarl.methods import METHODS
@@ -58,6 +60,15 @@ def check_one_config(group: Path, runs: list[Path]) -> None:
                                       f"from {seen[key][1]} in {key!r} (beyond method and seed)")
 
 
+def comparable_settings(stored: dict[str, Any] | None) -> dict[str, Any] | None:
+    """Stored evaluation settings with their environment config completed as it ran (fields
+    added since take the values :class:`NavigationEnvConfig` stores without them), so that
+    they compare equal to the same settings made today."""
+    if not stored or not isinstance(stored.get("env"), dict):
+        return stored
+    return {**stored, "env": to_dict(from_dict(NavigationEnvConfig, stored["env"], "env."))}
+
+
 def calibration_results(group: Path, runs: dict[str, list[Path]] | None = None,
                         file: str = "benchmark.json") -> dict[str, dict[str, Any]]:
     """The stored outcomes (``file``) of the experiment's calibration protagonists, by name.
@@ -67,7 +78,7 @@ def calibration_results(group: Path, runs: dict[str, list[Path]] | None = None,
     settings = set()
     for run in [r for method_runs in (runs or {}).values() for r in method_runs]:
         if (run / file).exists():
-            stored = json.loads((run / file).read_text()).get("settings")
+            stored = comparable_settings(json.loads((run / file).read_text()).get("settings"))
             if stored is not None:
                 settings.add(json.dumps(stored, sort_keys=True))
     out = {}
@@ -76,7 +87,7 @@ def calibration_results(group: Path, runs: dict[str, list[Path]] | None = None,
         if not path.exists():
             continue
         result = json.loads(path.read_text())
-        own = dict(result.get("settings") or {})
+        own = dict(comparable_settings(result.get("settings")) or {})
         own.pop("locomotion_policy", None)
         if settings and json.dumps(own, sort_keys=True) not in settings:
             print(f"leaving out the calibration protagonist {name}: evaluated with other "

@@ -53,6 +53,9 @@ def test_nearest_switch_summary_by_hand():
     assert out == {"obstacle_collisions": 2, "switch_before_collision": 0.5,
                    "switches_per_s": pytest.approx(0.1)}
     assert nearest_switch_summary([{"collided_with": "", "length": 10}]) is None
+    # episodes stored with their duration: seconds from it, not from the default control period
+    timed = [dict(e, duration_s=e["length"] * 0.04) for e in episodes]  # 80 s
+    assert nearest_switch_summary(timed)["switches_per_s"] == pytest.approx(0.05)
 
 
 def test_episodes_played_one_at_a_time_are_the_episodes_of_one_call(locomotion_dir):
@@ -98,7 +101,8 @@ def test_validation_protocol_end_to_end(tmp_path, capsys):
     run = tmp_path / "exp" / "static" / "seed-0"
     stored = json.loads((run / "validation.json").read_text())
     assert stored["settings"]["seed"] == 10007 != BenchmarkConfig().seed
-    assert stored["observation"] == {"position_frame": "start", "history": 3, "nav_hz": 10.0}
+    assert stored["observation"] == {"position_frame": "start", "observe_walls": False,
+                                     "history": 3, "nav_hz": 10.0}
     assert not (run / "benchmark.json").exists()
     capsys.readouterr()
     assert evaluate.main(base + ["--protocol", "validation"]) == 0
@@ -166,3 +170,18 @@ def test_ablation_table_refuses_bad_input(tmp_path, capsys):
         "error: unknown protocol 'exam'; allowed: ['benchmark', 'validation']")
     assert main(["--experiments", "nothing", "--runs-dir", str(tmp_path)]) == 2
     assert "is not a results folder of an experiment" in capsys.readouterr().err
+
+
+def test_evaluations_stored_before_a_new_environment_field_still_count_as_done():
+    """A committed validation (stored before ``observe_walls`` existed) compares equal to
+    today's settings of the same protocol, so ``hiqarl evaluate`` does not play it again."""
+    from foundation.paths import RUNS_DIR
+    from hiqarl.benchmark import BENCHMARK_ADVERSARY, PROTOCOLS, benchmark_settings
+    from hiqarl.stored_runs import comparable_settings
+    stored = json.loads((RUNS_DIR / "nav-world" / "static" / "seed-100" / "validation.json")
+                        .read_text())["settings"]
+    assert "observe_walls" not in stored["env"]
+    today = benchmark_settings(PROTOCOLS["validation"][1], BENCHMARK_ADVERSARY)
+    assert stored != today and comparable_settings(stored) == today
+    assert comparable_settings(stored)["env"]["observe_walls"] is False
+    assert comparable_settings({"episodes": 3}) == {"episodes": 3}  # no environment: as stored

@@ -55,17 +55,11 @@ def test_plateau_episode_by_hand():
         BestResponseConfig(start="warm").validate()
 
 
-def test_best_response_command_writes_each_runs_outcome_once(locomotion_dir, tmp_path, capsys):
+def test_best_response_command_writes_each_runs_outcome_once(train_tiny, tmp_path, capsys):
     import json
 
-    from launchers import best_response, train
-    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8,
-             "hidden": "(16,)", "compile": "false"}
-    overrides = [f"locomotion_policy={locomotion_dir}", "iterations=1", "env.episode_s=0.4",
-                 "schedule.temperatures_per_iteration=1"] + [
-        f"{a}.{k}={v}" for a in ("protagonist", "adversary") for k, v in small.items()]
-    assert train.main(["--method", "static", "--config", "quick", "--runs-dir", str(tmp_path),
-                       "--experiment", "exp", "--quiet", *overrides]) == 0
+    from launchers import best_response
+    train_tiny("static")
     args = ["--experiment", "exp", "--runs-dir", str(tmp_path), "--methods", "static",
             "--episodes", "1", "--benchmark-episodes", "1", "--no-calibration"]
     assert best_response.main(args) == 0

@@ -17,20 +17,14 @@ def test_pairs_meet_the_next_other_seed_of_each_learning_adversary():
         ("hiqarl", "seed-1", "rarl", "seed-2")}  # no static adversary column: it never learns
 
 
-def test_cross_play_command_and_table(locomotion_dir, tmp_path, capsys):
-    from launchers import cross_play, train
-    from foundation.paths import REPO_ROOT
+def test_cross_play_command_and_table(train_tiny, tmp_path, capsys):
     import runpy
-    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8,
-             "hidden": "(16,)", "compile": "false"}
-    overrides = [f"locomotion_policy={locomotion_dir}", "iterations=1", "env.episode_s=0.4",
-                 "schedule.temperatures_per_iteration=1"] + [
-        f"{a}.{k}={v}" for a in ("protagonist", "adversary") for k, v in small.items()]
+
+    from foundation.paths import REPO_ROOT
+    from launchers import cross_play
     for method in ("rarl", "hiqarl"):
-        for seed in ("0", "1"):
-            assert train.main(["--method", method, "--seed", seed, "--config", "quick",
-                               "--runs-dir", str(tmp_path), "--experiment", "exp", "--quiet",
-                               *overrides]) == 0
+        for seed in (0, 1):
+            train_tiny(method, seed)
     args = ["--experiment", "exp", "--runs-dir", str(tmp_path), "--episodes", "2"]
     assert cross_play.main(args) == 0
     stored = json.loads((tmp_path / "exp" / "cross_play.json").read_text())

@@ -23,7 +23,7 @@ import torch
 from mushroom_rl.core import Agent
 
 from agents.locomotion_policy import LocomotionPolicy
-from agents.navigation_agents import build_protagonist
+from agents.navigation_agents import build_adversary, build_protagonist
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write_json
@@ -58,6 +58,9 @@ class BenchmarkConfig:
     """Protagonists act with their SAC mean action."""
     env: NavigationEnvConfig = BENCHMARK_ENV
     """The benchmark maze, strict success."""
+    still_obstacle: bool = False
+    """No adversary: the moving box stays where each episode places it (at random in its
+    lane), as Static trains. What the navigation alone carries over to the room."""
 
     def validate(self) -> None:
         require(self.episodes >= 1, f"episodes={self.episodes} must be >= 1")
@@ -71,9 +74,12 @@ PROTOCOLS: dict[str, tuple[str, BenchmarkConfig]] = {
     "benchmark": ("benchmark.json", BenchmarkConfig()),
     "validation": ("validation.json", dataclasses.replace(BenchmarkConfig(), episodes=50,
                                                           seed=VALIDATION_SEED)),
+    "validation-still": ("validation_still.json", dataclasses.replace(
+        BenchmarkConfig(), episodes=50, seed=VALIDATION_SEED, still_obstacle=True)),
 }
 """Each fixed-adversary protocol: the file a run folder keeps its outcomes in, and its settings
-(same room, adversary and rules; the validation draws other episodes)."""
+(same room, adversary and rules; the validation draws other episodes; ``validation-still``
+plays the validation's episodes with the box never moving)."""
 OBSERVED_ENV_FIELDS = ("position_frame", "observe_walls", "history", "nav_hz")
 """What a protagonist observes of its environment beyond the room: it is evaluated with its
 training run's values of these."""
@@ -89,10 +95,13 @@ def as_observed_by(env: NavigationEnvConfig, run: Path) -> NavigationEnvConfig:
 
 def evaluate_protagonist(protagonist: Agent, adversary: Agent,
                          cfg: BenchmarkConfig = BenchmarkConfig()) -> list[dict[str, Any]]:
-    """Each benchmark episode's outcome for one protagonist."""
+    """Each benchmark episode's outcome for one protagonist (``adversary`` is not used with
+    ``cfg.still_obstacle``)."""
     cfg.validate()
     torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
+    if cfg.still_obstacle:
+        adversary = build_adversary(env, "still")
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     protagonist.deterministic = cfg.deterministic
@@ -142,6 +151,8 @@ def load_adversary(folder: str | Path) -> Agent:
 def benchmark_settings(cfg: BenchmarkConfig, adversary_path: str | Path) -> dict[str, Any]:
     """What an evaluation depends on, stored with its outcomes: a stored ``benchmark.json``
     with other settings (another episode count, a retrained adversary) is evaluated again."""
+    if cfg.still_obstacle:
+        return {**to_dict(cfg), "adversary": None, "adversary_sha256": None}
     blob = (Path(adversary_path) / "agent.msh").read_bytes()
     return {**to_dict(cfg), "adversary": shown_path(adversary_path),
             "adversary_sha256": hashlib.sha256(blob).hexdigest()}

@@ -60,13 +60,19 @@ def check_one_config(group: Path, runs: list[Path]) -> None:
                                       f"from {seen[key][1]} in {key!r} (beyond method and seed)")
 
 
+SETTINGS_STORED_WITHOUT = {"still_obstacle": False}
+"""Evaluation settings added since evaluations were first stored, with the value those ran
+with (``hiqarl.benchmark.BenchmarkConfig``: the benchmark adversary moved the box)."""
+
+
 def comparable_settings(stored: dict[str, Any] | None) -> dict[str, Any] | None:
-    """Stored evaluation settings with their environment config completed as it ran (fields
-    added since take the values :class:`NavigationEnvConfig` stores without them), so that
-    they compare equal to the same settings made today."""
+    """Stored evaluation settings completed as they ran (:data:`SETTINGS_STORED_WITHOUT`; the
+    environment's fields added since take the values :class:`NavigationEnvConfig` stores
+    without them), so that they compare equal to the same settings made today."""
     if not stored or not isinstance(stored.get("env"), dict):
         return stored
-    return {**stored, "env": to_dict(from_dict(NavigationEnvConfig, stored["env"], "env."))}
+    return {**SETTINGS_STORED_WITHOUT, **stored,
+            "env": to_dict(from_dict(NavigationEnvConfig, stored["env"], "env."))}
 
 
 def calibration_results(group: Path, runs: dict[str, list[Path]] | None = None,

@@ -1,6 +1,6 @@
 """Evaluate every trained protagonist of an experiment on the benchmark (paper section 5).
 
-    python launchers/evaluate.py --experiment quick [--protocol benchmark|validation]
+    python launchers/evaluate.py --experiment quick [--protocol benchmark|validation|validation-still]
         [--episodes 50] [--methods ...] [--force] [--jobs 2]
         [--adversary results/pretrained/benchmark_adversary] [--no-calibration | --only-calibration]
 
@@ -10,7 +10,9 @@ evaluation seed: the same episodes for every run) and writes each episode's outc
 ``benchmark.json`` in the run folder (atomically). Runs already evaluated with the same settings
 are skipped unless --force. ``--protocol validation`` plays other episodes of the same room
 (another seed, 50 by default) into ``validation.json``: the episodes on which settings are
-chosen, so that the benchmark is played once, with the chosen ones (docs/evaluation.md). The calibration protagonists (the scripted straight walker and
+chosen, so that the benchmark is played once, with the chosen ones (docs/evaluation.md);
+``--protocol validation-still`` plays them with the box never moving (no adversary), into
+``validation_still.json``. The calibration protagonists (the scripted straight walker and
 swerver, over the shipped gait) are played on the same episodes into
 results/runs/<experiment>/calibration/<name>/, rows of every table, unless --no-calibration.
 ``--jobs N`` evaluates N runs at a time in separate processes (each

@@ -76,6 +76,33 @@ def test_episodes_played_one_at_a_time_are_the_episodes_of_one_call(locomotion_d
         len(nearest_switches(r.trajectory)) for r in whole]
 
 
+def test_the_still_box_protocol_never_moves_the_box(locomotion_dir):
+    """``still_obstacle``: the episodes are those of a still adversary, whichever adversary is
+    passed, and the box stays where each episode put it (the benchmark adversary moves it)."""
+    from agents.navigation_agents import build_adversary
+    from hiqarl.benchmark import PROTOCOLS, benchmark_settings
+    cfg = dataclasses.replace(PROTOCOLS["validation-still"][1], episodes=2, env=SHORT_ENV)
+    gait = LocomotionPolicy.load(locomotion_dir)
+    env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
+    out = evaluate_protagonist(build_protagonist(env, gait, "swerve"),
+                               load_adversary(BENCHMARK_ADVERSARY), cfg)
+    env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
+    still = evaluate_protagonist(build_protagonist(env, gait, "swerve"),
+                                 build_adversary(env, "still"),
+                                 dataclasses.replace(cfg, still_obstacle=False))
+    assert out == still
+    for adversary, moves in ((build_adversary(env, "still"), False),
+                             (load_adversary(BENCHMARK_ADVERSARY), True)):
+        env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
+        adversary.deterministic = True
+        core = TwoAgentCore(build_protagonist(env, gait, "swerve"), adversary, env)
+        core.temperature = cfg.temperature
+        y = core.run(n_episodes=1, record_trajectory=True)[0].trajectory["obstacle_y"]
+        assert (np.ptp(y) > 0.01) == moves
+    settings = benchmark_settings(cfg, BENCHMARK_ADVERSARY)
+    assert settings["adversary"] is None and settings["still_obstacle"] is True
+
+
 def test_a_run_is_evaluated_in_its_own_position_frame(tmp_path):
     run = tmp_path / "run"
     run.mkdir()
@@ -109,7 +136,8 @@ def test_validation_protocol_end_to_end(tmp_path, capsys):
     assert "already evaluated" in capsys.readouterr().out
     assert evaluate.main(base + ["--protocol", "test"]) == 2
     assert capsys.readouterr().err.strip() == (
-        "error: unknown protocol 'test'; allowed: ['benchmark', 'validation']")
+        "error: unknown protocol 'test'; allowed: "
+        "['benchmark', 'validation', 'validation-still']")
 
 
 def write_arm(root, name, frame, rates, train_success):
@@ -167,7 +195,8 @@ def test_ablation_table_refuses_bad_input(tmp_path, capsys):
     assert "holds no runs evaluated into benchmark.json" in capsys.readouterr().err
     assert main(args + ["--protocol", "exam"]) == 2
     assert capsys.readouterr().err.strip() == (
-        "error: unknown protocol 'exam'; allowed: ['benchmark', 'validation']")
+        "error: unknown protocol 'exam'; allowed: "
+        "['benchmark', 'validation', 'validation-still']")
     assert main(["--experiments", "nothing", "--runs-dir", str(tmp_path)]) == 2
     assert "is not a results folder of an experiment" in capsys.readouterr().err
 

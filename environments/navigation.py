@@ -107,6 +107,8 @@ class Go1Navigation(Go1Locomotion):
         self._hit_wall_adr = int(m.sensor("hit_wall").adr[0])
         self.target = np.zeros((n, 2))
         self.start_xy = np.zeros((n, 2))
+        self.obstacle_x = np.full(n, float(layout.moving_obstacle_x))
+        """Each environment's lane of the moving box (drawn at reset where the layout says)."""
         self.obstacle_y = np.zeros(n)
         self.obstacle_v = np.zeros(n)
         self.static_xy = np.zeros((n, layout.n_static, 2))
@@ -143,7 +145,9 @@ class Go1Navigation(Go1Locomotion):
             self._qpos[i, 0:2] = self.start_xy[i] = (x, y)
             self._qpos[i, 3:7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
             self.target[i] = layout.target.sample(rng)
-            self.obstacle_y[i] = rng.uniform(*layout.moving_obstacle_y)
+            if layout.moving_obstacle_x_range is not None:  # drawn only then: other layouts
+                self.obstacle_x[i] = rng.uniform(*layout.moving_obstacle_x_range)  # keep
+            self.obstacle_y[i] = rng.uniform(*layout.moving_obstacle_y)    # their streams
             statics = layout.place_static(rng)
             for j in range(1, 1 + layout.max_static):
                 mocap = self._obstacle_mocap[j]
@@ -161,7 +165,7 @@ class Go1Navigation(Go1Locomotion):
 
     def _place_moving_obstacle(self, idx) -> None:
         mocap = self._obstacle_mocap[0]
-        self._mocap[idx, mocap, 0] = self.layout.moving_obstacle_x
+        self._mocap[idx, mocap, 0] = self.obstacle_x[idx]
         self._mocap[idx, mocap, 1] = self.obstacle_y[idx]
         self._mocap[idx, mocap, 2] = self.layout.moving_obstacle_half[2]
 
@@ -215,7 +219,8 @@ class Go1Navigation(Go1Locomotion):
             hit_wall=state.hit_wall, fell=fell, timeout=timeout,
             success=self.reached_ever & ~self.collided_ever & ~fell, distance=distance,
             adversary_reward=adversary_reward(state, cfg, 1.0 / self.k), reward_terms=terms,
-            position=state.position, obstacle_y=self.obstacle_y.copy(),
+            position=state.position, obstacle_x=self.obstacle_x.copy(),
+            obstacle_y=self.obstacle_y.copy(),
             nearest_obstacle=self.nearest_index.copy(), qpos=self._qpos.copy())
         return self._observe(), reward, absorbing, record
 
@@ -235,7 +240,7 @@ class Go1Navigation(Go1Locomotion):
         """Per environment: the moving obstacle's box, then the static boxes."""
         layout = self.layout
         hx, hy, _ = layout.static_half
-        return [[layout.moving_obstacle_box(float(self.obstacle_y[i]))]
+        return [[layout.moving_obstacle_box(float(self.obstacle_y[i]), float(self.obstacle_x[i]))]
                 + [Box2D(float(x), float(y), hx, hy) for x, y in self.static_xy[i]]
                 for i in range(self.n_envs)]
 
@@ -248,7 +253,7 @@ class Go1Navigation(Go1Locomotion):
         centres = self.__dict__.get("_centres")
         if centres is None or centres.shape[0] != self.n_envs:
             centres = self._centres = np.zeros((self.n_envs, 1 + self.layout.n_static, 2))
-        centres[:, 0, 0] = self.layout.moving_obstacle_x
+        centres[:, 0, 0] = self.obstacle_x
         centres[:, 0, 1] = self.obstacle_y
         centres[:, 1:] = self.static_xy
         return centres
@@ -293,8 +298,7 @@ class Go1Navigation(Go1Locomotion):
         loco = super()._observe()
         nav = self._frames[:, ::self.k][:, :self.nav_cfg.history].reshape(self.n_envs, -1)
         position = self._qpos[:, 0:2]
-        obstacle = np.stack([np.full(self.n_envs, self.layout.moving_obstacle_x),
-                             self.obstacle_y], axis=1)
+        obstacle = np.stack([self.obstacle_x, self.obstacle_y], axis=1)
         adv = np.concatenate([position - obstacle, self.obstacle_y[:, None],
                               self.obstacle_v[:, None], self.target - obstacle], axis=1)
         return np.concatenate([loco, nav, adv], axis=1)

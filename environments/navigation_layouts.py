@@ -58,7 +58,7 @@ class Layout:
     target: Region
     """Where the target marker is placed."""
     moving_obstacle_x: float
-    """The moving obstacle slides along y at this x."""
+    """The moving obstacle slides along y at this x (its lane)."""
     moving_obstacle_y: tuple[float, float]
     """Range of the moving obstacle's centre y (kept inside the room)."""
     moving_obstacle_half: tuple[float, float, float]
@@ -73,6 +73,9 @@ class Layout:
     """Static obstacles placed at random each episode."""
     max_static: int = 0
     """The most static obstacles the layout can place."""
+    moving_obstacle_x_range: tuple[float, float] | None = None
+    """Draw the lane's x uniformly from this range at each episode's start (None: always
+    :attr:`moving_obstacle_x`)."""
     clearance: float = 0.45
     """Minimum gap (m) between a static obstacle and the start or target region, another
     obstacle, a wall, or the moving obstacle's lane (about one Go1 body length)."""
@@ -81,14 +84,17 @@ class Layout:
     def wall_height(self) -> float:
         return 0.5
 
-    def moving_obstacle_box(self, y: float) -> Box2D:
+    def moving_obstacle_box(self, y: float, x: float | None = None) -> Box2D:
+        """The moving box at ``y`` in the lane at ``x`` (default: :attr:`moving_obstacle_x`)."""
         hx, hy, _ = self.moving_obstacle_half
-        return Box2D(self.moving_obstacle_x, y, hx, hy)
+        return Box2D(self.moving_obstacle_x if x is None else x, y, hx, hy)
 
     def moving_lane(self) -> Box2D:
+        """Everywhere the moving box can be (every lane of :attr:`moving_obstacle_x_range`)."""
         hx, hy, _ = self.moving_obstacle_half
         lo, hi = self.moving_obstacle_y
-        return Box2D(self.moving_obstacle_x, (lo + hi) / 2, hx, (hi - lo) / 2 + hy)
+        x0, x1 = self.moving_obstacle_x_range or (self.moving_obstacle_x,) * 2
+        return Box2D((x0 + x1) / 2, (lo + hi) / 2, hx + (x1 - x0) / 2, (hi - lo) / 2 + hy)
 
     def with_static(self, n: int) -> "Layout":
         """This layout with ``n`` static obstacles; more than it can place is refused."""
@@ -154,6 +160,11 @@ LAYOUTS: dict[str, Layout] = {
 LAYOUTS["training_wide"] = dataclasses.replace(
     LAYOUTS["training"], name="training_wide", start=Region(-3.5, -2.0, -1.5, 1.5),
     start_yaw=(-np.pi / 2, np.pi / 2), target=Region(2.0, 3.5, -1.5, 1.5))
+# The training room with the moving box's lane drawn at each episode anywhere within 1.5 m of
+# the room's middle (paper Fig. 1 places it between start and target; where is not given), so
+# that one obstacle position cannot be learnt by heart; the benchmark's lane, x = 0, is inside.
+LAYOUTS["training_lanes"] = dataclasses.replace(
+    LAYOUTS["training"], name="training_lanes", moving_obstacle_x_range=(-1.5, 1.5))
 # The first benchmark, kept for comparison: the same room with two inner walls forcing an S-shaped
 # path. Protagonists cannot see walls: 70 % of the benchmark episodes of the `quick` runs
 # ended on a wall (docs/reproduction.md).

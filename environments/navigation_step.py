@@ -43,6 +43,8 @@ class NavigationStep:
     """The protagonist's weighted Table 4 terms, :attr:`TERM_NAMES` order (last axis)."""
     position: np.ndarray
     """Trunk x, y in the world frame."""
+    obstacle_x: np.ndarray
+    """The moving obstacle's lane (its centre x)."""
     obstacle_y: np.ndarray
     """The moving obstacle's centre y."""
     nearest_obstacle: np.ndarray

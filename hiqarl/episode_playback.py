@@ -81,7 +81,8 @@ def film_episode(episode: PlayedEpisode, path: str | os.PathLike) -> str | None:
         recorded = Path(tmp) / "episode.json"
         recorded.write_text(json.dumps({
             "config": to_dict(episode.config), "seed": episode.seed,
-            "qpos": record.trajectory["qpos"], "obstacle_y": record.trajectory["obstacle_y"],
+            "qpos": record.trajectory["qpos"], "obstacle_x": record.trajectory["obstacle_x"],
+            "obstacle_y": record.trajectory["obstacle_y"],
             "target": list(episode.target), "statics": [[b.x, b.y] for b in episode.statics]}))
         subprocess.run([sys.executable, "-m", "hiqarl.navigation_video", str(recorded), str(path)],
                        check=True, env={**os.environ, "MUJOCO_GL": backend})

@@ -32,15 +32,16 @@ def plot_episode(layout: Layout, record: EpisodeRecord, target: np.ndarray,
     traj = record.trajectory or {"position": [], "obstacle_y": []}
     pos = np.array(traj["position"]).reshape(-1, 2)
     obs_y = np.array(traj["obstacle_y"])
+    lane = float(traj["obstacle_x"][0]) if traj.get("obstacle_x") else layout.moving_obstacle_x
     fig, ax = plt.subplots(figsize=(9, 5))
     for wall in layout.walls:
         ax.add_patch(rect(wall, color="0.45"))
     for box in static_boxes:
         ax.add_patch(rect(box, color="tab:blue", alpha=0.8, label="static obstacle"))
     if len(obs_y):
-        ax.plot(np.full_like(obs_y, layout.moving_obstacle_x), obs_y, color="goldenrod", lw=6,
+        ax.plot(np.full_like(obs_y, lane), obs_y, color="goldenrod", lw=6,
                 alpha=0.25, solid_capstyle="butt", label="moving obstacle path")
-        ax.add_patch(rect(layout.moving_obstacle_box(float(obs_y[-1])), color="gold",
+        ax.add_patch(rect(layout.moving_obstacle_box(float(obs_y[-1]), lane), color="gold",
                           label="moving obstacle (end)"))
     ax.add_patch(Circle(tuple(target), 0.5, color="red", alpha=0.3, label="target (0.5 m)"))
     ax.plot(*target, "r*", ms=12)

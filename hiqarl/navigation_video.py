@@ -27,6 +27,7 @@ def main(episode_path: str, out_path: str, every: int = 5, size=(400, 260)) -> N
     data = mujoco.MjData(model)
     layout = env.layout
     mocap = env._obstacle_mocap
+    lane = episode.get("obstacle_x") or [layout.moving_obstacle_x] * len(episode["qpos"])
     for j in range(1, len(mocap)):
         xy = episode["statics"][j - 1] if j <= len(episode["statics"]) else None
         data.mocap_pos[mocap[j]] = ([*xy, layout.static_half[2]] if xy else [0, 0, PARKED_Z])
@@ -39,7 +40,7 @@ def main(episode_path: str, out_path: str, every: int = 5, size=(400, 260)) -> N
     with mujoco.Renderer(model, size[1], size[0]) as renderer:
         for t in range(0, len(episode["qpos"]), every):
             data.qpos[:] = episode["qpos"][t]
-            data.mocap_pos[mocap[0]] = [layout.moving_obstacle_x, episode["obstacle_y"][t],
+            data.mocap_pos[mocap[0]] = [lane[t], episode["obstacle_y"][t],
                                         layout.moving_obstacle_half[2]]
             mujoco.mj_forward(model, data)
             renderer.update_scene(data, camera)

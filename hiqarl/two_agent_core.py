@@ -97,8 +97,8 @@ class TwoAgentCore(Core):
             if self._last:
                 self.reset()
                 if record_trajectory:
-                    self._trajectory = {"position": [], "obstacle_y": [], "nearest_obstacle": [],
-                                        "qpos": []}
+                    self._trajectory = {"position": [], "obstacle_x": [], "obstacle_y": [],
+                                        "nearest_obstacle": [], "qpos": []}
             samples, step = self._two_agent_step()
             steps += 1
             since_fit += 1
@@ -146,6 +146,7 @@ class TwoAgentCore(Core):
             self._flags["collided_with"] = step.collision_kind
         if self._trajectory is not None:
             self._trajectory["position"].append(np.asarray(step.position).tolist())
+            self._trajectory["obstacle_x"].append(float(step.obstacle_x))
             self._trajectory["obstacle_y"].append(float(step.obstacle_y))
             self._trajectory["nearest_obstacle"].append(int(step.nearest_obstacle))
             self._trajectory["qpos"].append(np.asarray(step.qpos).tolist())

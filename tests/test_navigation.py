@@ -1,4 +1,6 @@
 """The navigation world: layouts, placements, rewards, collisions, observations, bad input."""
+import copy
+import dataclasses
 import math
 
 import numpy as np
@@ -220,3 +222,50 @@ def test_wide_training_room_draws_within_its_regions():
     assert ((2.0 <= tx) & (tx <= 3.5)).all() and ((-1.5 <= ty) & (ty <= 1.5)).all()
     yaw = np.arctan2(env._qpos[:, 6], env._qpos[:, 3]) * 2
     assert (np.abs(yaw) <= np.pi / 2 + 1e-9).all() and np.abs(yaw).max() > np.pi / 4
+
+
+def test_lanes_training_room_draws_the_lane_and_every_view_of_the_box_follows_it():
+    lanes, room = LAYOUTS["training_lanes"], LAYOUTS["training"]
+    assert dataclasses.replace(lanes, name="training", moving_obstacle_x_range=None) == room
+    env = Go1Navigation(NavigationEnvConfig(layout="training_lanes"), n_envs=64, seed=0)
+    env.reset_all()
+    lane = env.obstacle_x
+    assert ((-1.5 <= lane) & (lane <= 1.5)).all() and np.ptp(lane) > 2.0
+    assert np.array_equal(env._mocap[:, env._obstacle_mocap[0], 0], lane)  # the simulated box
+    # by hand: the lane at x = 1, the box at y = 0 (half sizes 0.25 x 0.4), the robot at (0, 0)
+    env = Go1Navigation(NavigationEnvConfig(layout="training_lanes"), seed=0)
+    obs = env.reset()
+    env.obstacle_x[0], env.obstacle_y[0] = 1.0, 0.0
+    place_robot(env, 0.0, 0.0)
+    assert env.nearest_obstacle_vector(np.array([[0.0, 0.0]]))[0] == pytest.approx([0.75, 0.0])
+    obs, _, _, step = env.step(np.zeros(13))
+    assert obs[env.adv_slice][:2] == pytest.approx(env._qpos[0, :2] - [1.0, 0.0])
+    assert step.obstacle_x == 1.0
+    assert env.obstacle_boxes()[0][0] == LAYOUTS["training"].moving_obstacle_box(0.0, 1.0)
+    assert lanes.moving_lane() == type(lanes.moving_lane())(0.0, 0.0, 1.75, 1.9)
+
+
+@pytest.mark.parametrize("layout", ["training", "training_lanes"])
+def test_episode_draws_by_hand(layout):
+    """Each episode draws start x, y, heading, target x, y, then (only where the layout has a
+    lane range) the lane, then the box's y: a layout without a range draws what it drew before
+    the range existed. Replayed here from the generator's state at the start of the draws."""
+    class Probe(Go1Navigation):
+        def _reset_task(self, idx):
+            self.entry = copy.deepcopy(self._rng.bit_generator.state)
+            super()._reset_task(idx)
+
+    env = Probe(NavigationEnvConfig(layout=layout), n_envs=4, seed=5)
+    env.reset_all()
+    lay = LAYOUTS[layout]
+    rng = np.random.Generator(np.random.PCG64())
+    rng.bit_generator.state = env.entry
+    for i in range(4):
+        start = [rng.uniform(lay.start.x0, lay.start.x1), rng.uniform(lay.start.y0, lay.start.y1)]
+        yaw = rng.uniform(*lay.start_yaw)
+        target = [rng.uniform(lay.target.x0, lay.target.x1),
+                  rng.uniform(lay.target.y0, lay.target.y1)]
+        lane = rng.uniform(-1.5, 1.5) if layout == "training_lanes" else 0.0
+        assert list(env.start_xy[i]) == start and list(env.target[i]) == target
+        assert env._qpos[i, 6] == pytest.approx(math.sin(yaw / 2))
+        assert env.obstacle_x[i] == lane and env.obstacle_y[i] == rng.uniform(-1.5, 1.5)

@@ -38,7 +38,8 @@ class CountingEnv(Environment):
             reached=b(reached), hit_obstacle=b(False), hit_moving_obstacle=b(False),
             hit_wall=b(False), fell=b(fell), timeout=b(False), success=b(reached and not fell),
             distance=np.float64(0.0), adversary_reward=np.float64(0.5), reward_terms=terms,
-            position=np.zeros(2), obstacle_y=np.float64(0.0), nearest_obstacle=np.int64(0),
+            position=np.zeros(2), obstacle_x=np.float64(0.0), obstacle_y=np.float64(0.0),
+            nearest_obstacle=np.int64(0),
             qpos=np.zeros(3))
         return np.array([float(self.t), 1.0]), 1.0, bool(fell), step
 

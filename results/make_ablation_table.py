@@ -11,7 +11,7 @@ robustness table's, ``ci95``), each seed's
 success with its Wilson interval, the online training success over the last 10 iterations,
 what the first collisions hit, and each arm against the first (Welch's t test, the exact
 permutation test over seeds). The first arm's calibration protagonists (the scripted walkers)
-are rows with Wilson intervals. Writes ``ablation.md`` and ``ablation.json``; reads stored
+are rows with Wilson intervals. Writes ``<protocol>.md`` and ``<protocol>.json``; reads stored
 results only.
 """
 from __future__ import annotations
@@ -167,8 +167,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = args.output_dir or REPO_ROOT / "results" / f"{args.experiments[0]}-ablation"
     text = markdown(table)
-    atomic_write_text(out / "ablation.md", text)
-    atomic_write_json(out / "ablation.json", table)
+    atomic_write_text(out / f"{args.protocol}.md", text)
+    atomic_write_json(out / f"{args.protocol}.json", table)
     print(text)
     return 0
 

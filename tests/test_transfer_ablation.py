@@ -165,7 +165,7 @@ def test_ablation_table_by_hand(tmp_path):
     main = runpy.run_path(str(REPO_ROOT / "results" / "make_ablation_table.py"), run_name="x")["main"]
     assert main(["--experiments", "arm-world", "arm-room", "--runs-dir", str(tmp_path),
                  "--output-dir", str(tmp_path / "out")]) == 0
-    table = json.loads((tmp_path / "out" / "ablation.json").read_text())
+    table = json.loads((tmp_path / "out" / "validation.json").read_text())
     world, room = table["arms"]
     assert world["differs_by"] == {} and room["differs_by"] == {"env.position_frame": "room"}
     r = room["methods"]["static"]
@@ -182,7 +182,7 @@ def test_ablation_table_by_hand(tmp_path):
     # before; changes per s: 20 changes over 20 x 100 steps of 0.02 s
     assert r["nearest_switch"] == {"obstacle_collisions": 6, "switch_before_collision": 1.0,
                                    "switches_per_s": pytest.approx(0.5)}
-    md = (tmp_path / "out" / "ablation.md").read_text()
+    md = (tmp_path / "out" / "validation.md").read_text()
     assert "| `arm-room` | env.position_frame=room | Static | 2 x 10 | 0.80 | 0.70 |" in md
     assert "| `arm-room` | Static | 0.00 / 0.30 / 0.00 | 1.00 (6) | 0.50 | 0.00 | 0.00 |" in md
 

@@ -25,8 +25,10 @@ from typing import Any
 import numpy as np
 
 from foundation.atomic_io import atomic_write_json, atomic_write_text
+from foundation.config import from_dict, to_dict
 from foundation.errors import ConfigError, StoredRunsError
 from foundation.paths import REPO_ROOT
+from hiqarl.adversarial_training import AdversarialTrainConfig
 from hiqarl.benchmark import PROTOCOLS
 from hiqarl.benchmark_summary import COLLISIONS, SWITCH_WINDOW_S, ci_text, summarise
 from hiqarl.stored_runs import CALIBRATION_LABELS, LABELS, METHOD_ORDER, read_log, run_folders
@@ -49,11 +51,14 @@ def flat(config: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def config_of(group: Path) -> dict[str, Any]:
-    """The dotted config of an experiment's first finished run."""
+    """The dotted config of an experiment's first finished run, completed as it ran (fields
+    added since take the values their config stores without them), so that two arms differ only
+    where their runs did."""
     runs = [r for rs in run_folders(group).values() for r in rs]
     if not runs:
         raise StoredRunsError(f"{group} holds no finished runs")
-    return flat(json.loads((runs[0] / "config.json").read_text()))
+    stored = json.loads((runs[0] / "config.json").read_text())
+    return flat(to_dict(from_dict(AdversarialTrainConfig, stored)))
 
 
 def differences(config: dict[str, Any], reference: dict[str, Any]) -> dict[str, Any]:

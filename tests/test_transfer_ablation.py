@@ -145,7 +145,8 @@ def write_arm(root, name, frame, rates, train_success):
         run = root / name / "static" / f"seed-{seed}"
         run.mkdir(parents=True)
         (run / "config.json").write_text(json.dumps(
-            {"method": "static", "seed": seed, "env": {"position_frame": frame, "layout": "t"}}))
+            {"method": "static", "seed": seed, "env": {"position_frame": frame, **(
+                {} if frame == "world" else {"observe_walls": False})}}))  # as it ran: no change
         wins = round(rate * 10)
         episodes = [{"success": i < wins, "reached": i < wins, "collided": i >= wins,
                      "collided_with": "" if i < wins else "static_obstacle", "fell": False,

@@ -65,13 +65,17 @@ SETTINGS_STORED_WITHOUT = {"still_obstacle": False}
 with (``hiqarl.benchmark.BenchmarkConfig``: the benchmark adversary moved the box)."""
 
 
-def comparable_settings(stored: dict[str, Any] | None) -> dict[str, Any] | None:
+def comparable_settings(stored: dict[str, Any] | None,
+                        stored_without: dict[str, Any] | None = None) -> dict[str, Any] | None:
     """Stored evaluation settings completed as they ran (:data:`SETTINGS_STORED_WITHOUT`; the
     environment's fields added since take the values :class:`NavigationEnvConfig` stores
-    without them), so that they compare equal to the same settings made today."""
+    without them), so that they compare equal to the same settings made today.
+    ``stored_without``: the keys to complete (default :data:`SETTINGS_STORED_WITHOUT`, a
+    benchmark protocol's; settings of other protocols pass their own)."""
     if not stored or not isinstance(stored.get("env"), dict):
         return stored
-    return {**SETTINGS_STORED_WITHOUT, **stored,
+    defaults = SETTINGS_STORED_WITHOUT if stored_without is None else stored_without
+    return {**defaults, **stored,
             "env": to_dict(from_dict(NavigationEnvConfig, stored["env"], "env."))}
 
 

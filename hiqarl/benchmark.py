@@ -16,7 +16,7 @@ import json
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, ClassVar, Iterator
 
 import numpy as np
 import torch
@@ -58,6 +58,9 @@ class BenchmarkConfig:
     """Protagonists act with their SAC mean action."""
     env: NavigationEnvConfig = BENCHMARK_ENV
     """The benchmark maze, strict success."""
+    STORED_WITHOUT: ClassVar[dict[str, bool]] = {"still_obstacle": False}
+    """Evaluations stored before the field existed played against the adversary."""
+
     still_obstacle: bool = False
     """No adversary: the moving box stays where each episode places it (at random in its
     lane), as Static trains. What the navigation alone carries over to the room."""
@@ -186,7 +189,7 @@ def evaluate_calibration(group: Path, cfg: BenchmarkConfig, adversary_path: Path
     for name, policy in CALIBRATION.items():
         folder = group / CALIBRATION_DIR / name
         if (folder / file).exists() and not force and comparable_settings(
-                (read_benchmark(folder, file) or {}).get("settings")) == settings:
+                (read_benchmark(folder, file) or {}).get("settings"), BenchmarkConfig) == settings:
             yield f"{folder}: already evaluated"
             continue
         env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
@@ -217,7 +220,7 @@ def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,
             if not (run / "done.json").exists():
                 yield f"{run}: not finished, skipped"
             elif out.exists() and not force and comparable_settings(
-                    (read_benchmark(run, file) or {}).get("settings")) == settings:
+                    (read_benchmark(run, file) or {}).get("settings"), BenchmarkConfig) == settings:
                 yield f"{run}: already evaluated"
             else:
                 todo.append((run, method))

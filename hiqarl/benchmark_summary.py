@@ -16,6 +16,7 @@ import numpy as np
 
 from environments.go1_model import Go1SimConfig
 from foundation.errors import StoredRunsError
+from hiqarl.benchmark import BenchmarkConfig
 from hiqarl.stored_runs import calibration_results, read_benchmark, run_folders
 from hiqarl.success_statistics import (interquartile_mean, permutation_test,
                                        probability_of_improvement, stratified_bootstrap_interval,
@@ -129,7 +130,8 @@ def summarise(group: Path, file: str = "benchmark.json") -> dict[str, dict]:
                               "launchers/evaluate.py)")
     seed_statistics(rows)
     calibration = {}
-    for name, result in calibration_results(group, run_folders(group), file).items():
+    for name, result in calibration_results(group, run_folders(group), file,
+                                               BenchmarkConfig).items():
         successes = int(round(result["success_rate"] * len(result["episodes"])))
         calibration[name] = {"success_rate": result["success_rate"],
                              "episodes": len(result["episodes"]),

@@ -158,7 +158,7 @@ def evaluate_best_responses(group: Path, methods: list[str], cfg: BestResponseCo
         if not source.startswith(CALIBRATION_DIR) and not (folder / "done.json").exists():
             yield f"{folder}: not finished, skipped"
         elif stored.exists() and not force and comparable_settings(
-                json.loads(stored.read_text()).get("settings")) == settings:
+                json.loads(stored.read_text()).get("settings"), BenchmarkConfig) == settings:
             yield f"{folder}: best response already evaluated"
         else:
             folder.mkdir(parents=True, exist_ok=True)

@@ -109,7 +109,8 @@ def cross_play(group: Path, runs: dict[str, list[Path]], cfg: CrossPlayConfig,
     stored = group / RESULT_FILE
     if stored.exists() and not force:
         old = json.loads(stored.read_text())
-        if comparable_settings(old.get("settings"), stored_without={}) == settings and [r["pair"] for r in old["pairs"]] == key:
+        if (comparable_settings(old.get("settings"), CrossPlayConfig) == settings
+                and [r["pair"] for r in old["pairs"]] == key):
             yield f"{stored}: already played"
             return
     if jobs > 1 and len(todo) > 1:

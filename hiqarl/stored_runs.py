@@ -2,12 +2,12 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import sys
 from pathlib import Path
 from typing import Any
 
-from environments.navigation_config import NavigationEnvConfig
 from foundation.config import from_dict, to_dict
 from foundation.errors import StoredRunsError
 from foundation.paths import REPO_ROOT
@@ -60,35 +60,31 @@ def check_one_config(group: Path, runs: list[Path]) -> None:
                                       f"from {seen[key][1]} in {key!r} (beyond method and seed)")
 
 
-SETTINGS_STORED_WITHOUT = {"still_obstacle": False}
-"""Evaluation settings added since evaluations were first stored, with the value those ran
-with (``hiqarl.benchmark.BenchmarkConfig``: the benchmark adversary moved the box)."""
-
-
-def comparable_settings(stored: dict[str, Any] | None,
-                        stored_without: dict[str, Any] | None = None) -> dict[str, Any] | None:
-    """Stored evaluation settings completed as they ran (:data:`SETTINGS_STORED_WITHOUT`; the
-    environment's fields added since take the values :class:`NavigationEnvConfig` stores
-    without them), so that they compare equal to the same settings made today.
-    ``stored_without``: the keys to complete (default :data:`SETTINGS_STORED_WITHOUT`, a
-    benchmark protocol's; settings of other protocols pass their own)."""
-    if not stored or not isinstance(stored.get("env"), dict):
+def comparable_settings(stored: dict[str, Any] | None, config: type) -> dict[str, Any] | None:
+    """Stored evaluation settings (``to_dict`` of a ``config`` instance, perhaps with other
+    keys beside it) with that config's part completed as it ran: :func:`from_dict` gives fields
+    added since the values the classes' ``STORED_WITHOUT`` name, so that the settings compare
+    equal to the same settings made today."""
+    if not stored:
         return stored
-    defaults = SETTINGS_STORED_WITHOUT if stored_without is None else stored_without
-    return {**defaults, **stored,
-            "env": to_dict(from_dict(NavigationEnvConfig, stored["env"], "env."))}
+    names = {f.name for f in dataclasses.fields(config)}
+    own = from_dict(config, {k: v for k, v in stored.items() if k in names})
+    return {**stored, **to_dict(own)}
 
 
 def calibration_results(group: Path, runs: dict[str, list[Path]] | None = None,
-                        file: str = "benchmark.json") -> dict[str, dict[str, Any]]:
+                        file: str = "benchmark.json", config: type | None = None
+                        ) -> dict[str, dict[str, Any]]:
     """The stored outcomes (``file``) of the experiment's calibration protagonists, by name.
     With ``runs``, one evaluated with other settings than the runs' own ``file`` (apart from
-    the calibration's gait) is left out and named on stderr: a table or figure compares
+    the calibration's gait; both compared as :func:`comparable_settings` of ``config``, the
+    protocol's config class) is left out and named on stderr: a table or figure compares
     protagonists on one protocol only."""
+    complete = (lambda s: s) if config is None else (lambda s: comparable_settings(s, config))
     settings = set()
     for run in [r for method_runs in (runs or {}).values() for r in method_runs]:
         if (run / file).exists():
-            stored = comparable_settings(json.loads((run / file).read_text()).get("settings"))
+            stored = complete(json.loads((run / file).read_text()).get("settings"))
             if stored is not None:
                 settings.add(json.dumps(stored, sort_keys=True))
     out = {}
@@ -97,7 +93,7 @@ def calibration_results(group: Path, runs: dict[str, list[Path]] | None = None,
         if not path.exists():
             continue
         result = json.loads(path.read_text())
-        own = dict(comparable_settings(result.get("settings")) or {})
+        own = dict(complete(result.get("settings")) or {})
         own.pop("locomotion_policy", None)
         if settings and json.dumps(own, sort_keys=True) not in settings:
             print(f"leaving out the calibration protagonist {name}: evaluated with other "

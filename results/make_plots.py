@@ -21,6 +21,7 @@ import numpy as np
 
 from foundation.atomic_io import atomic_write
 from foundation.errors import StoredRunsError
+from hiqarl.benchmark import BenchmarkConfig
 from hiqarl.stored_runs import (CALIBRATION_LABELS, LABELS, calibration_results,
                                 experiment_arguments, read_log, run_folders)
 from hiqarl.success_statistics import t_interval, wilson_interval
@@ -99,7 +100,7 @@ def protocol_results(group: Path) -> dict[str, dict[str, list[float]]]:
                      if (r / file).exists()]
             if rates:
                 out.setdefault(label, {})[LABELS[method]] = rates
-        for name, stored in calibration_results(group, folders, file).items():
+        for name, stored in calibration_results(group, folders, file, BenchmarkConfig).items():
             out.setdefault(label, {})[CALIBRATION_LABELS[name]] = [stored["success_rate"],
                                                                    len(stored["episodes"])]
     return out

@@ -212,6 +212,7 @@ def test_evaluations_stored_before_a_new_environment_field_still_count_as_done()
                         .read_text())["settings"]
     assert "observe_walls" not in stored["env"]
     today = benchmark_settings(PROTOCOLS["validation"][1], BENCHMARK_ADVERSARY)
-    assert stored != today and comparable_settings(stored) == today
-    assert comparable_settings(stored)["env"]["observe_walls"] is False
-    assert comparable_settings({"episodes": 3}) == {"episodes": 3}  # no environment: as stored
+    assert stored != today and comparable_settings(stored, BenchmarkConfig) == today
+    completed = comparable_settings(stored, BenchmarkConfig)
+    assert completed["env"]["observe_walls"] is False and completed["still_obstacle"] is False
+    assert comparable_settings(None, BenchmarkConfig) is None

@@ -1,14 +1,29 @@
-"""What the commands (launchers/) share: the ``--methods`` and ``--jobs`` arguments with their
-checks, and how a refused input ends a command (one ``error:`` line on stderr, exit status 2)."""
+"""What the commands (launchers/) share: the parser of a command over an experiment's stored
+runs, the ``--methods`` and ``--jobs`` arguments with their checks, and how a refused input ends
+a command (one ``error:`` line on stderr, exit status 2)."""
 from __future__ import annotations
 
 import argparse
 import functools
 import sys
+from pathlib import Path
 from typing import Callable
 
 from foundation.errors import ConfigError, HiqarlError
+from foundation.paths import RUNS_DIR
 from hiqarl.methods import METHODS
+
+
+def experiment_parser(description: str | None, methods: bool = True) -> argparse.ArgumentParser:
+    """A command's parser (``description``: its docstring) with ``--experiment`` (default
+    quick), ``--runs-dir`` and, with ``methods``, :func:`add_methods`."""
+    parser = argparse.ArgumentParser(description=description,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--experiment", default="quick")
+    parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
+    if methods:
+        add_methods(parser)
+    return parser
 
 
 def add_methods(parser: argparse.ArgumentParser) -> None:

@@ -12,30 +12,25 @@ it plateaus). Outcomes stored with the same settings are kept unless --force.
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import sys
 from pathlib import Path
 
-from foundation.paths import PRETRAINED_DIR, RUNS_DIR
+from foundation.paths import PRETRAINED_DIR
 from hiqarl.benchmark import BENCHMARK_ADVERSARY, BenchmarkConfig, load_adversary
 from hiqarl.best_response import BestResponseConfig, evaluate_best_responses
 from hiqarl.command_arguments import (
     add_jobs,
-    add_methods,
     check_jobs,
     check_methods,
+    experiment_parser,
     reports_refusals,
 )
 
 
 @reports_refusals
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--experiment", default="quick")
-    parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
-    add_methods(parser)
+    parser = experiment_parser(__doc__)
     parser.add_argument("--episodes", type=int, default=BestResponseConfig.episodes,
                         help="training episodes of each best response")
     parser.add_argument("--start", default=BestResponseConfig.start,

@@ -8,27 +8,26 @@ results/runs/<experiment>/cross_play.json; ``hiqarl table`` prints it as a metho
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import sys
-from pathlib import Path
 
 from environments.navigation_config import NavigationEnvConfig
 from foundation.config import from_dict
 from foundation.errors import StoredRunsError
-from foundation.paths import RUNS_DIR
-from hiqarl.command_arguments import add_jobs, check_jobs, reports_refusals
+from hiqarl.command_arguments import (
+    add_jobs,
+    check_jobs,
+    experiment_parser,
+    reports_refusals,
+)
 from hiqarl.cross_play import CrossPlayConfig, cross_play
 from hiqarl.stored_runs import run_folders
 
 
 @reports_refusals
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--experiment", default="quick")
-    parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
+    parser = experiment_parser(__doc__, methods=False)
     parser.add_argument("--episodes", type=int, default=CrossPlayConfig.episodes)
     parser.add_argument("--force", action="store_true")
     add_jobs(parser)

@@ -20,13 +20,12 @@ uses one core: the networks see one sample per call).
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import sys
 from pathlib import Path
 
 from foundation.errors import ConfigError
-from foundation.paths import PRETRAINED_DIR, RUNS_DIR
+from foundation.paths import PRETRAINED_DIR
 from hiqarl.benchmark import (
     BENCHMARK_ADVERSARY,
     PROTOCOLS,
@@ -36,20 +35,16 @@ from hiqarl.benchmark import (
 )
 from hiqarl.command_arguments import (
     add_jobs,
-    add_methods,
     check_jobs,
     check_methods,
+    experiment_parser,
     reports_refusals,
 )
 
 
 @reports_refusals
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--experiment", default="quick")
-    parser.add_argument("--runs-dir", type=Path, default=RUNS_DIR)
-    add_methods(parser)
+    parser = experiment_parser(__doc__)
     parser.add_argument("--protocol", default="benchmark",
                         help=f"one of {list(PROTOCOLS)}: which episodes, and which file")
     parser.add_argument("--episodes", type=int, default=None,

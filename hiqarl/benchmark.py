@@ -96,15 +96,16 @@ def as_observed_by(env: NavigationEnvConfig, run: Path) -> NavigationEnvConfig:
     return dataclasses.replace(env, **{k: getattr(trained, k) for k in OBSERVED_ENV_FIELDS})
 
 
-def evaluate_protagonist(protagonist: Agent, adversary: Agent,
+def evaluate_protagonist(protagonist: Agent, adversary: Agent | None,
                          cfg: BenchmarkConfig = BenchmarkConfig()) -> list[dict[str, Any]]:
-    """Each benchmark episode's outcome for one protagonist (``adversary`` is not used with
-    ``cfg.still_obstacle``)."""
+    """Each benchmark episode's outcome for one protagonist (``adversary``: None with
+    ``cfg.still_obstacle``, which plays a box that never moves)."""
     cfg.validate()
     torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
     if cfg.still_obstacle:
         adversary = build_adversary(env, "still")
+    require(adversary is not None, "a protocol with a moving box needs an adversary")
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     protagonist.deterministic = cfg.deterministic
@@ -151,6 +152,11 @@ def load_adversary(folder: str | Path) -> Agent:
     return load_saved_agent(folder, "adversary")
 
 
+def protocol_adversary(cfg: BenchmarkConfig, folder: str | Path) -> Agent | None:
+    """The adversary ``cfg`` plays against: the one saved in ``folder``, none for a still box."""
+    return None if cfg.still_obstacle else load_adversary(folder)
+
+
 def benchmark_settings(cfg: BenchmarkConfig, adversary_path: str | Path) -> dict[str, Any]:
     """What an evaluation depends on, stored with its outcomes: a stored ``benchmark.json``
     with other settings (another episode count, a retrained adversary) is evaluated again."""
@@ -167,7 +173,7 @@ def evaluate_run(run: Path, method: str, cfg: BenchmarkConfig, adversary_path: P
     settings; write them to the run's ``file`` atomically."""
     protagonist = load_saved_agent(run, "protagonist")
     observed = as_observed_by(cfg.env, run)
-    episodes = evaluate_protagonist(protagonist, load_adversary(adversary_path),
+    episodes = evaluate_protagonist(protagonist, protocol_adversary(cfg, adversary_path),
                                     dataclasses.replace(cfg, env=observed))
     rate = success_rate(episodes)
     atomic_write_json(run / file, {
@@ -194,7 +200,7 @@ def evaluate_calibration(group: Path, cfg: BenchmarkConfig, adversary_path: Path
             continue
         env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
         protagonist = build_protagonist(env, LocomotionPolicy.load(locomotion_path), policy)
-        episodes = evaluate_protagonist(protagonist, load_adversary(adversary_path), cfg)
+        episodes = evaluate_protagonist(protagonist, protocol_adversary(cfg, adversary_path), cfg)
         rate = success_rate(episodes)
         atomic_write_json(folder / file, {
             "settings": settings, "method": f"{CALIBRATION_DIR}-{name}", "run": name,

@@ -70,7 +70,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes is not None:
         cfg = dataclasses.replace(cfg, episodes=args.episodes)
     cfg.validate()
-    load_adversary(args.adversary)  # fail before any work
+    if not cfg.still_obstacle:
+        load_adversary(args.adversary)  # fail before any work
     group = args.runs_dir / args.experiment
     if not args.only_calibration:
         for line in evaluate_experiment(group, args.methods, cfg, args.adversary, args.force,

@@ -36,6 +36,20 @@ def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
     atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
 
 
+def atomic_save_figure(fig: Any, out_dir: str | os.PathLike, name: str) -> list[Path]:
+    """Write the matplotlib figure ``fig`` as ``name``.png and .pdf in ``out_dir`` (each
+    atomically), close it, return the paths."""
+    import matplotlib.pyplot as plt
+    fig.tight_layout()
+    paths = []
+    for ext in ("png", "pdf"):
+        path = Path(out_dir) / f"{name}.{ext}"
+        atomic_write(path, lambda tmp, e=ext: fig.savefig(tmp, format=e, dpi=130))
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

@@ -73,16 +73,38 @@ class BenchmarkConfig:
 VALIDATION_SEED = 10007
 """The validation protocol's episode seed: benchmark rooms, static boxes, starts and targets
 that the benchmark's seed never draws. Settings are chosen on these, never on the benchmark."""
-PROTOCOLS: dict[str, tuple[str, BenchmarkConfig]] = {
-    "benchmark": ("benchmark.json", BenchmarkConfig()),
-    "validation": ("validation.json", dataclasses.replace(BenchmarkConfig(), episodes=50,
-                                                          seed=VALIDATION_SEED)),
-    "validation-still": ("validation_still.json", dataclasses.replace(
-        BenchmarkConfig(), episodes=50, seed=VALIDATION_SEED, still_obstacle=True)),
+POOL_ADVERSARY = PRETRAINED_DIR / "benchmark_adversary_pool"
+"""The second benchmark adversary: trained against a pool of protagonists that belong to no
+reported run (launchers/train_benchmark_adversary.py, its ``COMMAND``)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Protocol:
+    """One fixed-adversary evaluation protocol: its episodes and rules, its adversary, and the
+    file a run folder keeps its outcomes in."""
+
+    file: str
+    """The outcomes' file in each run folder (and in each calibration folder)."""
+    cfg: BenchmarkConfig
+    """The episodes, the room and the rules."""
+    adversary: Path = BENCHMARK_ADVERSARY
+    """The folder of the adversary's ``agent.msh`` (unused where ``cfg.still_obstacle``)."""
+
+
+_VALIDATION = dataclasses.replace(BenchmarkConfig(), episodes=50, seed=VALIDATION_SEED)
+PROTOCOLS: dict[str, Protocol] = {
+    "benchmark": Protocol("benchmark.json", BenchmarkConfig()),
+    "benchmark-pool": Protocol("benchmark_pool.json", BenchmarkConfig(), POOL_ADVERSARY),
+    "validation": Protocol("validation.json", _VALIDATION),
+    "validation-pool": Protocol("validation_pool.json", _VALIDATION, POOL_ADVERSARY),
+    "validation-still": Protocol("validation_still.json",
+                                 dataclasses.replace(_VALIDATION, still_obstacle=True)),
 }
-"""Each fixed-adversary protocol: the file a run folder keeps its outcomes in, and its settings
-(same room, adversary and rules; the validation draws other episodes; ``validation-still``
-plays the validation's episodes with the box never moving)."""
+"""Each fixed-adversary protocol by name. ``benchmark`` is the paper's (section 5) with the
+first, shipped adversary (trained against the straight walker); ``benchmark-pool`` the same
+episodes against the adversary trained against a pool of protagonists (both are reported,
+docs/evaluation.md). The validation draws other episodes of the same room (settings are chosen
+on it); ``validation-still`` plays them with the box never moving."""
 OBSERVED_ENV_FIELDS = ("position_frame", "observe_walls", "history", "nav_hz")
 """What a protagonist observes of its environment beyond the room: it is evaluated with its
 training run's values of these."""
@@ -144,8 +166,8 @@ def success_rate(episodes: list[dict[str, Any]]) -> float:
 def load_adversary(folder: str | Path) -> Agent:
     """The benchmark adversary saved in ``folder/agent.msh``."""
     folder = Path(folder)
-    if folder == BENCHMARK_ADVERSARY:
-        require_clone("the shipped benchmark adversary")
+    if folder.parent == PRETRAINED_DIR:
+        require_clone("the shipped benchmark adversaries")
     if not (folder / "agent.msh").is_file():
         raise CheckpointError(f"benchmark adversary {folder / 'agent.msh'} does not exist: "
                               "train it with launchers/train_benchmark_adversary.py")

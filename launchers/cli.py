@@ -31,10 +31,12 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
                       "trained against it"),
     "cross-play": ("launchers.cross_play", "each method's protagonists against the other "
                    "methods' adversaries"),
-    "table": ("results/make_table.py", "the robustness table from stored benchmark results"),
+    "table": ("results/make_table.py", "every protocol's robustness table from stored results"),
     "plots": ("results/make_plots.py", "the training plots from stored logs"),
     "ablation-table": ("results/make_ablation_table.py", "experiments that differ by one "
                        "setting, side by side on one protocol"),
+    "adversary-curves": ("results/plot_adversary_curves.py", "the learning curves of the "
+                         "benchmark adversaries and best responders"),
     "compare": ("results/compare_learners.py", "two experiments' learning, seed by seed"),
     "play": ("launchers.play_navigation", "play (and film) navigation episodes"),
     "train-locomotion": ("launchers.train_locomotion", "train the PPO locomotion policy"),

@@ -1,22 +1,30 @@
 """Evaluate every trained protagonist of an experiment on the benchmark (paper section 5).
 
-    python launchers/evaluate.py --experiment quick [--protocol benchmark|validation|validation-still]
+    python launchers/evaluate.py --experiment quick [--protocol benchmark|benchmark-pool|...]
         [--episodes 50] [--methods ...] [--force] [--jobs 2]
-        [--adversary results/pretrained/benchmark_adversary] [--no-calibration | --only-calibration]
+        [--adversary DIR] [--no-calibration | --only-calibration]
 
 For each finished run folder results/runs/<experiment>/<method>/seed-<n>/, loads the protagonist
 from its checkpoint, plays the benchmark episodes against the benchmark adversary (fixed
 evaluation seed: the same episodes for every run) and writes each episode's outcome to
 ``benchmark.json`` in the run folder (atomically). Runs already evaluated with the same settings
-are skipped unless --force. ``--protocol validation`` plays other episodes of the same room
-(another seed, 50 by default) into ``validation.json``: the episodes on which settings are
-chosen, so that the benchmark is played once, with the chosen ones (docs/evaluation.md);
-``--protocol validation-still`` plays them with the box never moving (no adversary), into
-``validation_still.json``. The calibration protagonists (the scripted straight walker and
-swerver, over the shipped gait) are played on the same episodes into
+are skipped unless --force. The protocols (``--protocol``, :data:`hiqarl.benchmark.PROTOCOLS`):
+
+- ``benchmark``: the paper's, against the first benchmark adversary, into ``benchmark.json``;
+- ``benchmark-pool``: the same episodes against the second benchmark adversary (trained against a
+  pool of protagonists of no reported run), into ``benchmark_pool.json``;
+- ``validation``: other episodes of the same room (another seed, 50 by default), into
+  ``validation.json``: the episodes on which settings are chosen, so that the benchmark is played
+  once, with the chosen ones (docs/evaluation.md); ``validation-pool`` plays them against the
+  pool adversary, into ``validation_pool.json``;
+- ``validation-still``: the validation's episodes with the box never moving (no adversary),
+  into ``validation_still.json``.
+
+``--adversary`` replaces a protocol's adversary. The calibration protagonists (the scripted
+straight walker and swerver, over the shipped gait) are played on the same episodes into
 results/runs/<experiment>/calibration/<name>/, rows of every table, unless --no-calibration.
-``--jobs N`` evaluates N runs at a time in separate processes (each
-uses one core: the networks see one sample per call).
+``--jobs N`` evaluates N runs at a time in separate processes (each uses one core: the networks
+see one sample per call).
 """
 from __future__ import annotations
 
@@ -27,7 +35,6 @@ from pathlib import Path
 from foundation.errors import ConfigError
 from foundation.paths import PRETRAINED_DIR
 from hiqarl.benchmark import (
-    BENCHMARK_ADVERSARY,
     PROTOCOLS,
     evaluate_calibration,
     evaluate_experiment,
@@ -49,8 +56,10 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"one of {list(PROTOCOLS)}: which episodes, and which file")
     parser.add_argument("--episodes", type=int, default=None,
                         help="episodes per protagonist (default: the protocol's, "
-                        f"{ {k: c.episodes for k, (_, c) in PROTOCOLS.items()} })")
-    parser.add_argument("--adversary", type=Path, default=BENCHMARK_ADVERSARY)
+                        f"{ {k: p.cfg.episodes for k, p in PROTOCOLS.items()} })")
+    parser.add_argument("--adversary", type=Path, default=None,
+                        help="the adversary's folder (default: the protocol's, "
+                        f"{ {k: str(p.adversary.name) for k, p in PROTOCOLS.items()} })")
     parser.add_argument("--force", action="store_true")
     parser.add_argument("--no-calibration", action="store_true",
                         help="skip the scripted calibration protagonists")
@@ -66,19 +75,21 @@ def main(argv: list[str] | None = None) -> int:
         raise ConfigError("--no-calibration and --only-calibration exclude each other")
     if args.protocol not in PROTOCOLS:
         raise ConfigError(f"unknown protocol {args.protocol!r}; allowed: {list(PROTOCOLS)}")
-    file, cfg = PROTOCOLS[args.protocol]
+    protocol = PROTOCOLS[args.protocol]
+    file, cfg = protocol.file, protocol.cfg
+    adversary = args.adversary or protocol.adversary
     if args.episodes is not None:
         cfg = dataclasses.replace(cfg, episodes=args.episodes)
     cfg.validate()
     if not cfg.still_obstacle:
-        load_adversary(args.adversary)  # fail before any work
+        load_adversary(adversary)  # fail before any work
     group = args.runs_dir / args.experiment
     if not args.only_calibration:
-        for line in evaluate_experiment(group, args.methods, cfg, args.adversary, args.force,
+        for line in evaluate_experiment(group, args.methods, cfg, adversary, args.force,
                                         args.jobs, file):
             print(line)
     if not args.no_calibration:
-        for line in evaluate_calibration(group, cfg, args.adversary, args.locomotion,
+        for line in evaluate_calibration(group, cfg, adversary, args.locomotion,
                                          args.force, file):
             print(line)
     return 0

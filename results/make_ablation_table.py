@@ -166,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.protocol not in PROTOCOLS:
             raise ConfigError(f"unknown protocol {args.protocol!r}; allowed: {list(PROTOCOLS)}")
         table = ablation([args.runs_dir / e for e in args.experiments],
-                         PROTOCOLS[args.protocol][0])
+                         PROTOCOLS[args.protocol].file)
     except (ConfigError, StoredRunsError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -7,9 +7,11 @@
 3. Hi-QARL's mean sampled temperature (Fig. F:exp_temp);
 each against training iterations: the mean over seeds and a band of +- one standard deviation;
 and, where the runs were evaluated, 4. the success rate per method and protocol (the fixed
-benchmark, the best response): the mean over seeds with its 95 % t-interval and each seed as a
-dot, the calibration protagonists with their Wilson intervals (``success_by_protocol``).
-Reads stored results only (each run's ``log.csv``, ``benchmark.json``, ``best_response.json``).
+benchmark against each benchmark adversary, the best response): the mean over seeds with its
+95 % t-interval and each seed as a dot, the calibration protagonists with their Wilson intervals
+(``success_by_protocol``).
+Reads stored results only (each run's ``log.csv``, ``benchmark.json``, ``benchmark_pool.json``,
+``best_response.json``).
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from foundation.atomic_io import atomic_write
+from foundation.atomic_io import atomic_save_figure
 from foundation.errors import StoredRunsError
 from hiqarl.benchmark import BenchmarkConfig
 from hiqarl.stored_runs import (CALIBRATION_LABELS, LABELS, calibration_results,
@@ -42,19 +44,6 @@ def curves(runs: list[Path], key: str) -> tuple[np.ndarray, np.ndarray]:
     n = min(len(log) for log in logs)
     return (np.array([row["iteration"] for row in logs[0][:n]]),
             np.array([[row[key] for row in log[:n]] for log in logs]))
-
-
-def save_figure(fig, out_dir: Path, name: str) -> list[Path]:
-    """Write ``fig`` as ``name``.png and .pdf (each atomically), close it, return the paths."""
-    import matplotlib.pyplot as plt
-    fig.tight_layout()
-    paths = []
-    for ext in ("png", "pdf"):
-        path = out_dir / f"{name}.{ext}"
-        atomic_write(path, lambda tmp, e=ext: fig.savefig(tmp, format=e, dpi=130))
-        paths.append(path)
-    plt.close(fig)
-    return paths
 
 
 def figure(group: Path, key: str, out_dir: Path) -> list[Path]:
@@ -83,10 +72,11 @@ def figure(group: Path, key: str, out_dir: Path) -> list[Path]:
     ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    return save_figure(fig, out_dir, name)
+    return atomic_save_figure(fig, out_dir, name)
 
 
-PROTOCOLS = {"benchmark.json": "fixed benchmark", "best_response.json": "best response"}
+PROTOCOLS = {"benchmark.json": "fixed benchmark", "benchmark_pool.json": "pool adversary",
+             "best_response.json": "best response"}
 """Each protocol's result file in a run folder, and its label."""
 
 
@@ -138,7 +128,7 @@ def protocol_figure(group: Path, out_dir: Path) -> list[Path]:
     ax.set_ylim(0, 1)
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=8)
-    return save_figure(fig, out_dir, "success_by_protocol")
+    return atomic_save_figure(fig, out_dir, "success_by_protocol")
 
 
 def main(argv: list[str] | None = None) -> int:

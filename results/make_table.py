@@ -1,26 +1,37 @@
-"""The paper's robustness table (Table in section 5) from stored benchmark results.
+"""The paper's robustness table (Table in section 5) and every other protocol's, from stored
+results.
 
     python results/make_table.py --experiment quick [--runs-dir results/runs] [--output-dir DIR]
 
-Reads each run's ``benchmark.json`` (written by launchers/evaluate.py) and writes
-``table.md``, ``table.tex`` and ``table.json`` (default: results/<experiment>/): the success rate
-per method as mean +- std over seeds (sample std) with a 95 % percentile bootstrap confidence
-interval of the mean (``scipy.stats.bootstrap``, 10,000 resamples of the seeds; percentile rather
-than BCa, whose jackknife acceleration is unreliable with a handful of seeds; no interval for a
-single seed), the paper's numbers beside ours; a second table of statistics over seeds (the
-95 % t-interval, rliable's interquartile mean, and Hi-QARL against each method: Welch's t test,
-the exact permutation test over seeds, the probability of improvement;
-:mod:`hiqarl.success_statistics`), and each seed's Wilson interval in ``table.json``. Reads
-stored results only.
+Reads each run's ``benchmark.json`` (written by launchers/evaluate.py) and writes ``table.md``,
+``table.tex`` and ``table.json`` (default: results/<experiment>/); each other protocol with stored
+outcomes (:func:`protocol_files`: the pool adversary's benchmark, the best response, the
+validations) gets the same three files as ``table-<protocol>.*``. Each: the success rate per method
+as mean +- std over seeds (sample std) with a 95 % percentile bootstrap confidence interval of the
+mean (``scipy.stats.bootstrap``, 10,000 resamples of the seeds; percentile rather than BCa, whose
+jackknife acceleration is unreliable with a handful of seeds; no interval for a single seed), the
+paper's numbers beside ours; a second table of statistics over seeds (the 95 % t-interval, rliable's
+interquartile mean, and Hi-QARL against each method: Welch's t test, the exact permutation test over
+seeds, the probability of improvement; :mod:`hiqarl.success_statistics`), and each seed's Wilson
+interval in ``table.json``. Reads stored results only.
 """
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from foundation.atomic_io import atomic_write_json, atomic_write_text
 from foundation.errors import StoredRunsError
+from hiqarl.benchmark import PROTOCOLS
+from hiqarl.best_response import RESULT_FILE as BEST_RESPONSE_FILE
 from hiqarl.benchmark_summary import CI_NAME, COLLISIONS, OUTCOMES, ci_text, summarise
-from hiqarl.stored_runs import CALIBRATION_LABELS, LABELS, METHOD_ORDER, experiment_arguments
+from hiqarl.stored_runs import (
+    CALIBRATION_LABELS,
+    LABELS,
+    METHOD_ORDER,
+    experiment_arguments,
+    run_folders,
+)
 
 
 def cross_episodes(cross: dict[str, dict]) -> str:
@@ -29,8 +40,37 @@ def cross_episodes(cross: dict[str, dict]) -> str:
     return f"{'/'.join(map(str, sorted(counts)))} episodes per pair, mean over seeds"
 
 
-def markdown(rows: dict[str, dict], experiment: str) -> str:
-    lines = [f"Robustness on the benchmark maze (success rate), experiment `{experiment}`",
+PAPER_PROTOCOLS = ("benchmark", "benchmark-pool")
+"""The protocols that play the paper's benchmark (section 5): their tables show its numbers."""
+
+
+def protocol_files() -> dict[str, str]:
+    """Every protocol whose outcomes a run folder can keep, by name: its file."""
+    return {**{name: p.file for name, p in PROTOCOLS.items()}, "best-response": BEST_RESPONSE_FILE}
+
+
+def evaluated(group: Path, file: str) -> bool:
+    """Whether any finished run of the experiment keeps outcomes in ``file``."""
+    return any((run / file).exists() for runs in run_folders(group).values() for run in runs)
+
+
+def table_stem(protocol: str) -> str:
+    """The table files' name without suffix: ``table`` for the paper's protocol."""
+    return "table" if protocol == "benchmark" else f"table-{protocol}"
+
+
+TEX_MEAN_STD = r"${:.2f}\pm{:.2f}$"
+
+
+def paper_text(r: dict, protocol: str, fmt: str = "{:.2f} +- {:.2f}") -> str:
+    return fmt.format(*r["paper"]) if protocol in PAPER_PROTOCOLS else "-"
+
+
+def markdown(rows: dict[str, dict], experiment: str, protocol: str = "benchmark") -> str:
+    room = ("the benchmark maze" if protocol in PAPER_PROTOCOLS + ("best-response",)
+            else "the validation episodes")
+    lines = [f"Robustness on {room} (success rate), protocol `{protocol}` "
+             f"(`{protocol_files()[protocol]}`), experiment `{experiment}`",
              "", f"| Algorithm | seeds | ours: mean +- std | ours: {CI_NAME} | paper (10 seeds) |",
              "|---|---|---|---|---|"]
     for m in METHOD_ORDER:
@@ -38,7 +78,7 @@ def markdown(rows: dict[str, dict], experiment: str) -> str:
             r = rows[m]
             lines.append(f"| {LABELS[m]} | {r['seeds']} | {r['mean']:.2f} +- {r['std']:.2f} | "
                          f"{ci_text(r['ci95'])} | "
-                         f"{r['paper'][0]:.2f} +- {r['paper'][1]:.2f} |")
+                         f"{paper_text(r, protocol)} |")
     for name, c in rows.get("calibration", {}).items():
         lines.append(f"| {CALIBRATION_LABELS[name]} | - | {c['success_rate']:.2f} "
                      f"({c['episodes']} episodes) | {ci_text(c['wilson_ci95'])} (Wilson) | - |")
@@ -69,7 +109,7 @@ def markdown(rows: dict[str, dict], experiment: str) -> str:
             lines.append(f"| {LABELS[m]} | " + " | ".join(
                 f"{cross[m][a]['mean']:.2f} ({cross[m][a]['seeds']} seeds)" if a in cross[m]
                 else "-" for a in adversaries) + " |")
-    lines += ["", "Benchmark episode outcomes, pooled over seeds (fraction of episodes)", "",
+    lines += ["", "Episode outcomes, pooled over seeds (fraction of episodes)", "",
               "| Algorithm | " + " | ".join(OUTCOMES) + " |", "|---" * (1 + len(OUTCOMES)) + "|"]
     for m in METHOD_ORDER:
         if m in rows:
@@ -85,7 +125,7 @@ def markdown(rows: dict[str, dict], experiment: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def latex(rows: dict[str, dict]) -> str:
+def latex(rows: dict[str, dict], protocol: str = "benchmark") -> str:
     lines = [r"\begin{tabular}{l|c|cc|c}", r"\hline",
              "Algorithm & seeds & ours & " + CI_NAME.replace(" %", r"\%") + r" & paper \\",
              r"\hline"]
@@ -95,7 +135,7 @@ def latex(rows: dict[str, dict]) -> str:
             name = r"\textbf{Hi-QARL (ours)}" if m == "hiqarl" else LABELS[m]
             lines.append(f"{name} & {r['seeds']} & ${r['mean']:.2f}\\pm{r['std']:.2f}$ & "
                          f"{ci_text(r['ci95'], '$[{:.2f}, {:.2f}]$')} & "
-                         f"${r['paper'][0]:.2f}\\pm{r['paper'][1]:.2f}$ \\\\")
+                         + paper_text(r, protocol, TEX_MEAN_STD) + r" \\")
     for name, c in rows.get("calibration", {}).items():
         lines.append(f"{CALIBRATION_LABELS[name]} & -- & ${c['success_rate']:.2f}$ & "
                      f"{ci_text(c['wilson_ci95'], '$[{:.2f}, {:.2f}]$')} (Wilson) & -- \\\\")
@@ -106,14 +146,20 @@ def latex(rows: dict[str, dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     group, experiment, out = experiment_arguments(__doc__, argv)
     try:
-        rows = summarise(group)
+        tables = {protocol: summarise(group, file) for protocol, file in protocol_files().items()
+                  if protocol == "benchmark" or evaluated(group, file)}
     except StoredRunsError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    atomic_write_text(out / "table.md", markdown(rows, experiment))
-    atomic_write_text(out / "table.tex", latex(rows))
-    atomic_write_json(out / "table.json", rows)
-    print(markdown(rows, experiment))
+    for protocol, rows in tables.items():
+        stem = table_stem(protocol)
+        atomic_write_text(out / f"{stem}.md", markdown(rows, experiment, protocol))
+        atomic_write_text(out / f"{stem}.tex", latex(rows, protocol))
+        atomic_write_json(out / f"{stem}.json", rows)
+    print(markdown(tables["benchmark"], experiment))
+    others = [f"{table_stem(p)}.md" for p in tables if p != "benchmark"]
+    if others:
+        print(f"also wrote {', '.join(others)} in {out}")
     return 0
 
 

@@ -304,6 +304,34 @@ def test_parallel_evaluation_equals_serial_and_a_new_adversary_re_evaluates(tmp_
     assert capsys.readouterr().out.count("already evaluated") == 3
 
 
+def test_every_protocol_with_stored_outcomes_gets_its_table(tmp_path, capsys):
+    group = make_results(tmp_path, {"hiqarl": [0.2, 0.4], "rarl": [0.1, 0.3]})
+    for method, rates in (("hiqarl", (0.6, 0.8)), ("rarl", (0.5, 0.5))):
+        for seed, rate in enumerate(rates):
+            (group / method / f"seed-{seed}" / "validation_pool.json").write_text(
+                json.dumps({"success_rate": rate, "episodes": episodes(rate)}))
+    (group / "rarl" / "seed-0" / "best_response.json").write_text(
+        json.dumps({"success_rate": 0.0, "episodes": episodes(0.0)}))
+    main = script("make_table.py")["main"]
+    out = tmp_path / "out"
+    assert main(["--experiment", "exp", "--runs-dir", str(tmp_path), "--output-dir", str(out)]) == 0
+    assert "also wrote table-validation-pool.md, table-best-response.md" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        f"{stem}.{ext}" for stem in ("table", "table-validation-pool", "table-best-response")
+        for ext in ("md", "tex", "json"))
+    pool = json.loads((out / "table-validation-pool.json").read_text())
+    assert pool["hiqarl"]["mean"] == pytest.approx(0.7) and pool["rarl"]["std"] == 0.0
+    # Welch's t between [0.6, 0.8] and [0.5, 0.5]: the second has no variance, t = 0.2 /
+    # sqrt(0.02 / 2) = 2 on 1 degree of freedom, two-sided p = 1 - 2 atan(2) / pi = 0.2952
+    assert pool["rarl"]["hiqarl_vs_this"]["welch"]["p"] == pytest.approx(0.2952, abs=1e-4)
+    md = (out / "table-validation-pool.md").read_text()
+    assert "protocol `validation-pool` (`validation_pool.json`)" in md
+    assert "| Hi-QARL (ours) | 2 | 0.70 +- 0.14 | [0.60, 0.80] | - |" in md  # no paper numbers
+    assert "| RARL | 1 | 0.00 +- 0.00 | - |" in (out / "table-best-response.md").read_text()
+    assert "| Hi-QARL (ours) | 2 | 0.30 +- 0.14 |" in (out / "table.md").read_text()
+    assert "0.39 +- 0.09" in (out / "table.md").read_text()  # the paper's, on its protocol
+
+
 def test_calibration_protagonists_are_rows_of_the_table(tmp_path):
     group = make_results(tmp_path, {"hiqarl": [0.2, 0.4], "rarl": [0.1, 0.3]})
     for name, rate in (("straight", 0.3), ("swerve", 0.5)):
@@ -362,3 +390,35 @@ def test_success_by_protocol_figure(tmp_path):
     for run in empty.glob("*/seed-*"):
         (run / "benchmark.json").unlink()
     assert ns["protocol_figure"](empty, tmp_path / "fig2") == []  # nothing evaluated: no figure
+
+
+def test_adversary_curves_from_a_pool_log_and_a_best_response(tmp_path, capsys):
+    ns = script("plot_adversary_curves.py")
+    # the means of 3 consecutive values of 1, 2, 4, 8: (1 + 2 + 4) / 3 and (2 + 4 + 8) / 3
+    assert ns["moving_average"]([1, 2, 4, 8], 3) == pytest.approx([7 / 3, 14 / 3])
+    assert ns["moving_average"]([1, 2], 20) == pytest.approx([1.5])  # shorter: its mean
+    adversary = tmp_path / "adv"
+    adversary.mkdir()
+    rows = ["episode,adversary_return,collided,reached,protagonist_success,protagonist"]
+    rows += [f"{i},{i * 0.5},0,1,1,{'straight' if i % 2 else 'runs/pool/rarl/seed-100'}"
+             for i in range(1, 9)]
+    (adversary / "train_log.csv").write_text("\n".join(rows) + "\n")
+    (adversary / "config.json").write_text(json.dumps({"plateau_episode": None}))
+    curve = ns["adversary_curve"](adversary)
+    assert [r["protagonist"] for r in curve["rows"][:2]] == ["straight", "runs/pool/rarl/seed-100"]
+    assert curve["rows"][3]["adversary_return"] == 2.0 and curve["plateau_episode"] is None
+    group = make_results(tmp_path, {"rarl": [0.1]})
+    run = group / "rarl" / "seed-0"
+    (run / "best_response.json").write_text(json.dumps({
+        "success_rate": 0.0, "episodes": [], "plateau_episode": 2,
+        "learning_curve": [{"episode": i, "adversary_return": float(i)} for i in (1, 2, 3)]}))
+    assert ns["adversary_curve"](run)["label"] == "best response to rarl seed-0"
+    assert ns["main"]([str(adversary), str(run), "--window", "2",
+                       "--output-dir", str(tmp_path / "fig")]) == 0
+    assert all((tmp_path / "fig" / f"adversary_curves.{e}").stat().st_size > 1000
+               for e in ("png", "pdf"))
+    capsys.readouterr()
+    assert ns["main"]([str(tmp_path), "--output-dir", str(tmp_path / "fig2")]) == 2
+    assert "holds neither train_log.csv" in capsys.readouterr().err
+    assert not (tmp_path / "fig2").exists()
+    assert ns["main"]([str(run), "--window", "0"]) == 2

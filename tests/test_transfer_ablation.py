@@ -81,7 +81,7 @@ def test_the_still_box_protocol_never_moves_the_box(locomotion_dir):
     passed, and the box stays where each episode put it (the benchmark adversary moves it)."""
     from agents.navigation_agents import build_adversary
     from hiqarl.benchmark import PROTOCOLS, benchmark_settings
-    cfg = dataclasses.replace(PROTOCOLS["validation-still"][1], episodes=2, env=SHORT_ENV)
+    cfg = dataclasses.replace(PROTOCOLS["validation-still"].cfg, episodes=2, env=SHORT_ENV)
     gait = LocomotionPolicy.load(locomotion_dir)
     env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
     out = evaluate_protagonist(build_protagonist(env, gait, "swerve"),
@@ -137,7 +137,7 @@ def test_validation_protocol_end_to_end(tmp_path, capsys):
     assert evaluate.main(base + ["--protocol", "test"]) == 2
     assert capsys.readouterr().err.strip() == (
         "error: unknown protocol 'test'; allowed: "
-        "['benchmark', 'validation', 'validation-still']")
+        "['benchmark', 'benchmark-pool', 'validation', 'validation-pool', 'validation-still']")
 
 
 def write_arm(root, name, frame, rates, train_success):
@@ -197,7 +197,7 @@ def test_ablation_table_refuses_bad_input(tmp_path, capsys):
     assert main(args + ["--protocol", "exam"]) == 2
     assert capsys.readouterr().err.strip() == (
         "error: unknown protocol 'exam'; allowed: "
-        "['benchmark', 'validation', 'validation-still']")
+        "['benchmark', 'benchmark-pool', 'validation', 'validation-pool', 'validation-still']")
     assert main(["--experiments", "nothing", "--runs-dir", str(tmp_path)]) == 2
     assert "is not a results folder of an experiment" in capsys.readouterr().err
 
@@ -211,7 +211,7 @@ def test_evaluations_stored_before_a_new_environment_field_still_count_as_done()
     stored = json.loads((RUNS_DIR / "nav-world" / "static" / "seed-100" / "validation.json")
                         .read_text())["settings"]
     assert "observe_walls" not in stored["env"]
-    today = benchmark_settings(PROTOCOLS["validation"][1], BENCHMARK_ADVERSARY)
+    today = benchmark_settings(PROTOCOLS["validation"].cfg, BENCHMARK_ADVERSARY)
     assert stored != today and comparable_settings(stored, BenchmarkConfig) == today
     completed = comparable_settings(stored, BenchmarkConfig)
     assert completed["env"]["observe_walls"] is False and completed["still_obstacle"] is False

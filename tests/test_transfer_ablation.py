@@ -134,6 +134,15 @@ def test_validation_protocol_end_to_end(tmp_path, capsys):
     capsys.readouterr()
     assert evaluate.main(base + ["--protocol", "validation"]) == 0
     assert "already evaluated" in capsys.readouterr().out
+    # the pool protocol plays another adversary into its own file, the validation's untouched
+    other = tmp_path / "adv"
+    other.mkdir()
+    (other / "agent.msh").write_bytes((BENCHMARK_ADVERSARY / "agent.msh").read_bytes())
+    assert evaluate.main(base + ["--protocol", "validation-pool", "--adversary", str(other)]) == 0
+    pool = json.loads((run / "validation_pool.json").read_text())
+    assert pool["settings"]["adversary"] == str(other.resolve()) and pool["settings"]["seed"] == 10007
+    assert json.loads((run / "validation.json").read_text()) == stored
+    capsys.readouterr()
     assert evaluate.main(base + ["--protocol", "test"]) == 2
     assert capsys.readouterr().err.strip() == (
         "error: unknown protocol 'test'; allowed: "

@@ -142,6 +142,9 @@ def test_validation_protocol_end_to_end(tmp_path, capsys):
     pool = json.loads((run / "validation_pool.json").read_text())
     assert pool["settings"]["adversary"] == str(other.resolve()) and pool["settings"]["seed"] == 10007
     assert json.loads((run / "validation.json").read_text()) == stored
+    assert evaluate.main(base + ["--protocol", "validation-pool"]) == 0  # its own adversary
+    pool = json.loads((run / "validation_pool.json").read_text())
+    assert pool["settings"]["adversary"] == "results/pretrained/benchmark_adversary_pool"
     capsys.readouterr()
     assert evaluate.main(base + ["--protocol", "test"]) == 2
     assert capsys.readouterr().err.strip() == (

@@ -147,7 +147,9 @@ def main(argv: list[str] | None = None) -> int:
     group, experiment, out = experiment_arguments(__doc__, argv)
     try:
         tables = {protocol: summarise(group, file) for protocol, file in protocol_files().items()
-                  if protocol == "benchmark" or evaluated(group, file)}
+                  if evaluated(group, file)}
+        if not tables:
+            raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)")
     except StoredRunsError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -156,8 +158,9 @@ def main(argv: list[str] | None = None) -> int:
         atomic_write_text(out / f"{stem}.md", markdown(rows, experiment, protocol))
         atomic_write_text(out / f"{stem}.tex", latex(rows, protocol))
         atomic_write_json(out / f"{stem}.json", rows)
-    print(markdown(tables["benchmark"], experiment))
-    others = [f"{table_stem(p)}.md" for p in tables if p != "benchmark"]
+    first = next(iter(tables))  # the paper's protocol where it was played
+    print(markdown(tables[first], experiment, first))
+    others = [f"{table_stem(p)}.md" for p in tables if p != first]
     if others:
         print(f"also wrote {', '.join(others)} in {out}")
     return 0

@@ -330,6 +330,18 @@ def test_every_protocol_with_stored_outcomes_gets_its_table(tmp_path, capsys):
     assert "| RARL | 1 | 0.00 +- 0.00 | - |" in (out / "table-best-response.md").read_text()
     assert "| Hi-QARL (ours) | 2 | 0.30 +- 0.14 |" in (out / "table.md").read_text()
     assert "0.39 +- 0.09" in (out / "table.md").read_text()  # the paper's, on its protocol
+    for run in group.glob("*/seed-*"):  # validation outcomes only: no paper table, no error
+        (run / "benchmark.json").unlink()
+        (run / "best_response.json").unlink(missing_ok=True)
+    assert main(["--experiment", "exp", "--runs-dir", str(tmp_path), "--output-dir",
+                 str(tmp_path / "only")]) == 0
+    assert sorted(p.name for p in (tmp_path / "only").iterdir()) == [
+        "table-validation-pool.json", "table-validation-pool.md", "table-validation-pool.tex"]
+    for run in group.glob("*/seed-*"):
+        (run / "validation_pool.json").unlink()
+    capsys.readouterr()
+    assert main(["--experiment", "exp", "--runs-dir", str(tmp_path)]) == 2
+    assert "holds no evaluated runs" in capsys.readouterr().err
 
 
 def test_calibration_protagonists_are_rows_of_the_table(tmp_path):

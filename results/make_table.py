@@ -49,9 +49,10 @@ def protocol_files() -> dict[str, str]:
     return {**{name: p.file for name, p in PROTOCOLS.items()}, "best-response": BEST_RESPONSE_FILE}
 
 
-def evaluated(group: Path, file: str) -> bool:
-    """Whether any finished run of the experiment keeps outcomes in ``file``."""
-    return any((run / file).exists() for runs in run_folders(group).values() for run in runs)
+def evaluated(folders: dict[str, list[Path]], file: str) -> bool:
+    """Whether any of the finished runs ``folders`` (:func:`run_folders`) keeps outcomes in
+    ``file``."""
+    return any((run / file).exists() for runs in folders.values() for run in runs)
 
 
 def table_stem(protocol: str) -> str:
@@ -146,8 +147,9 @@ def latex(rows: dict[str, dict], protocol: str = "benchmark") -> str:
 def main(argv: list[str] | None = None) -> int:
     group, experiment, out = experiment_arguments(__doc__, argv)
     try:
+        folders = run_folders(group)
         tables = {protocol: summarise(group, file) for protocol, file in protocol_files().items()
-                  if evaluated(group, file)}
+                  if evaluated(folders, file)}
         if not tables:
             raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)")
     except StoredRunsError as err:

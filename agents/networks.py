@@ -69,9 +69,10 @@ class MLP(nn.Module):
         the (in, out) layout runs faster right after a physics step than nn.Linear's (out, in)
         one, which re-reads and packs its weights then (measurements: docs/performance.md). The copies are
         rebuilt whenever a parameter changed (its in-place version counter moved), so an
-        optimiser step is never missed. Outputs equal :meth:`forward` bit for bit at batches of
-        11 rows and more here (MKL's small-matrix kernels round differently below); a single
-        unbatched state goes through forward's own pass.
+        optimiser step is never missed. A batch's outputs equal :meth:`forward`'s within float
+        rounding: the GEMM on the other layout may round differently (bit for bit at 11 rows and
+        more on the Intel Xeon of docs/performance.md, within 4e-8 on an AMD EPYC with AVX2); a
+        single unbatched state goes through forward's own pass, bit for bit.
         """
         linears = self._linears()
         params = [p for m in linears for p in (m.weight, m.bias)]

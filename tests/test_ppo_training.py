@@ -281,7 +281,8 @@ def test_a_finished_run_can_be_extended_to_a_larger_budget(tmp_path):
 
 
 def test_acting_pass_equals_forward_and_follows_optimiser_steps():
-    """MLP.act (transposed weight copies) gives forward's actions, and never stale ones."""
+    """MLP.act (transposed weight copies) gives forward's actions within float rounding (the
+    GEMM of the other layout rounds differently on some CPUs), and never stale ones."""
     import pickle
 
     from agents.networks import MLP
@@ -289,19 +290,20 @@ def test_acting_pass_equals_forward_and_follows_optimiser_steps():
     net = MLP((57,), (12,), hidden=(256, 256, 128), activation="relu")
     x = torch.randn(64, 57)
     with torch.no_grad():
-        assert torch.equal(net.act(x), net(x))
-        assert torch.equal(net.act(x[0]), net(x[0]))  # one unbatched state
-        assert torch.equal(net.act(x[:20]), net(x[:20]))
-        assert torch.allclose(net.act(x[:3]), net(x[:3]), atol=1e-6)  # small batches: MKL rounding
+        assert torch.equal(net.act(x[0]), net(x[0]))  # one unbatched state: forward's own pass
+        for batch in (x, x[:20], x[:3]):  # outputs of about 0.1: rounding is about 1e-8
+            assert torch.allclose(net.act(batch), net(batch), rtol=0, atol=1e-6)
     before = net.act(x).clone()
     opt = torch.optim.Adam(net.parameters(), lr=1e-2)
     net(x).square().sum().backward()
     opt.step()
     with torch.no_grad():
         after = net.act(x)
-        assert not torch.equal(after, before) and torch.equal(after, net(x))
+        # a step of lr 1e-2 moves the outputs far more than rounding: stale copies would show
+        assert not torch.allclose(after, before, atol=1e-3)
+        assert torch.allclose(after, net(x), rtol=0, atol=1e-6)
         net.load_state_dict(MLP((57,), (12,), hidden=(256, 256, 128), activation="relu").state_dict())
-        assert torch.equal(net.act(x), net(x))
+        assert torch.allclose(net.act(x), net(x), rtol=0, atol=1e-6)
     copy = pickle.loads(pickle.dumps(net))
     assert copy._acting is None  # the copies are derived, never saved
     assert torch.equal(copy.act(x), net.act(x))

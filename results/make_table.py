@@ -10,10 +10,11 @@ validations) gets the same three files as ``table-<protocol>.*``. Each: the succ
 as mean +- std over seeds (sample std) with a 95 % percentile bootstrap confidence interval of the
 mean (``scipy.stats.bootstrap``, 10,000 resamples of the seeds; percentile rather than BCa, whose
 jackknife acceleration is unreliable with a handful of seeds; no interval for a single seed), the
-paper's numbers beside ours; a second table of statistics over seeds (the 95 % t-interval, rliable's
-interquartile mean, and Hi-QARL against each method: Welch's t test, the exact permutation test over
-seeds, the probability of improvement; :mod:`hiqarl.success_statistics`), and each seed's Wilson
-interval in ``table.json``. Reads stored results only.
+paper's numbers beside ours on the benchmark protocols; a second table of statistics over seeds (the
+95 % t-interval, rliable's interquartile mean, and Hi-QARL against each method: Welch's t test, the
+exact permutation test over seeds, the probability of improvement;
+:mod:`hiqarl.success_statistics`), and each seed's Wilson interval in ``table.json``. Reads stored
+results only.
 """
 from __future__ import annotations
 

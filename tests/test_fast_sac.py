@@ -347,3 +347,34 @@ def test_fast_sac_fit_is_mushroom_sacs_fit(per_sample_temperature):
     if not per_sample_temperature:
         assert fast.log_alpha.item() == pytest.approx(stock._log_alpha.item(), abs=1e-7)
         assert fast.log_alpha.item() != 0.0  # the temperature learned
+
+
+def test_initialisation_is_the_stock_learners():
+    """Both learners start from the same distribution: every weight and hidden bias uniform in
+    +-1/sqrt(fan_in) (nn.Linear's default), the output layers' biases zero; the target critics
+    equal the critics."""
+    from agents.sac import build_stock_sac
+    obs, act = 7, 3
+    info = MDPInfo(Box(-np.ones(obs), np.ones(obs)), Box(-np.ones(act), np.ones(act)), 0.9, 50)
+    cfg = SACConfig(hidden=(64, 32))
+    torch.manual_seed(0)
+    stock, fast = build_stock_sac(info, cfg), FastSAC(info, cfg)
+    fan_ins = {"actor": [7, 64, 32], "critic": [10, 64, 32]}  # obs; obs + act for the critic
+    stock_nets = {"actor": [stock.policy._mu_approximator.model.network,
+                            stock.policy._sigma_approximator.model.network],
+                  "critic": [m.network for m in stock._critic_approximator.model]}
+    for name, batched in (("actor", fast.actor), ("critic", fast.critic)):
+        for member, net in enumerate(stock_nets[name]):
+            linears = [m for m in net.body if isinstance(m, torch.nn.Linear)] + [net.out]
+            for layer, (linear, fan_in) in enumerate(zip(linears, fan_ins[name])):
+                bound = 1 / np.sqrt(fan_in)
+                last = layer == len(linears) - 1
+                for w, b in ((linear.weight.T, linear.bias),
+                             (batched.weights[layer][member], batched.biases[layer][member, 0])):
+                    assert w.abs().max() <= bound and w.abs().max() > 0.8 * bound
+                    if last:
+                        assert torch.all(b == 0)
+                    else:
+                        assert b.abs().max() <= bound and b.abs().max() > 0.5 * bound
+    for p, q in zip(fast.critic.parameters(), fast.target_critic.parameters()):
+        assert torch.equal(p, q)

@@ -6,7 +6,9 @@
 For each method run in both experiments and each seed finished in both: the online success rate
 and the protagonist's discounted return, each averaged over the last ``--last`` training
 iterations of the log. Printed as a markdown table with each experiment's mean and seed range
-(min to max); with ``--output`` also written as JSON. Reads stored results only.
+(min to max), then the difference of the means (second experiment minus first) with two tests
+over seeds (the seed is the unit): Welch's t and the exact permutation test. With ``--output``
+also written as JSON. Reads stored results only.
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ from foundation.atomic_io import atomic_write_json
 from foundation.errors import StoredRunsError
 from foundation.paths import RUNS_DIR
 from hiqarl.stored_runs import METHOD_ORDER, read_log, run_folders
+from hiqarl.success_statistics import permutation_test, welch_test
 
 COLUMNS = ("success_rate", "protagonist_discounted_return")
 
@@ -48,6 +51,39 @@ def compare(runs_dir: Path, experiments: list[str], last: int) -> dict[str, dict
     if not out:
         raise StoredRunsError(f"no method has a seed finished in all of {experiments}")
     return out
+
+
+def differences(result: dict[str, dict]) -> dict[str, dict[str, dict[str, float]]]:
+    """{method: {column: difference of the means (second experiment minus first), Welch's p,
+    the permutation test's p}}; the tests need two or more seeds."""
+    out = {}
+    for method, by_experiment in result.items():
+        first, second = by_experiment.values()
+        out[method] = {}
+        for column in COLUMNS:
+            a = [m[column] for m in first.values()]
+            b = [m[column] for m in second.values()]
+            row = {"difference": float(np.mean(b) - np.mean(a)), "seeds": len(a)}
+            if len(a) >= 2:
+                row["welch_p"] = welch_test(b, a)["p"]
+                row["permutation_p"] = permutation_test(b, a)
+            out[method][column] = row
+    return out
+
+
+def difference_markdown(diffs: dict[str, dict], names: list[str]) -> list[str]:
+    lines = [f"| method | seeds | success rate, {names[1]} minus {names[0]} (Welch p, "
+             "permutation p) | discounted return, likewise |", "| --- " * 4 + "|"]
+    for method, by_column in diffs.items():
+        cells = []
+        for column in COLUMNS:
+            d = by_column[column]
+            digits = 2 if column == "success_rate" else 1
+            tests = (f" ({d['welch_p']:.3f}, {d['permutation_p']:.3f})" if "welch_p" in d
+                     else "")
+            cells.append(f"{d['difference']:+.{digits}f}{tests}")
+        lines.append(f"| {method} | {by_column[COLUMNS[0]]['seeds']} | {cells[0]} | {cells[1]} |")
+    return lines
 
 
 def markdown(result: dict[str, dict], last: int) -> list[str]:
@@ -83,11 +119,13 @@ def main(argv: list[str] | None = None) -> int:
     except StoredRunsError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    print("\n".join(markdown(result, args.last)))
+    diffs = differences(result)
+    print("\n".join(markdown(result, args.last) + [""]
+                    + difference_markdown(diffs, args.experiments)))
     if args.output is not None:
         atomic_write_json(args.output, {"last_iterations": args.last, "runs": {
             m: {e: {str(s): v for s, v in d.items()} for e, d in r.items()}
-            for m, r in result.items()}})
+            for m, r in result.items()}, "differences": diffs})
     return 0
 
 

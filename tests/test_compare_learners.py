@@ -1,5 +1,6 @@
 """The learner comparison reads finished runs only and averages the logs' last iterations."""
 import json
+import math
 import runpy
 
 import pytest
@@ -9,6 +10,7 @@ from foundation.paths import REPO_ROOT
 
 _SCRIPT = runpy.run_path(str(REPO_ROOT / "results" / "compare_learners.py"), run_name="as_module")
 compare, markdown = _SCRIPT["compare"], _SCRIPT["markdown"]
+differences = _SCRIPT["differences"]
 
 
 def stored_run(folder, success, returns, done=True):
@@ -35,3 +37,16 @@ def test_late_means_over_the_seeds_finished_in_both(tmp_path):
     assert "| rarl | a | 1 | 0.30 (0.30 to 0.30) | 40.0 (40.0 to 40.0) | 0: 0.30 / 40.0 |" in lines
     with pytest.raises(StoredRunsError, match="no folder"):
         compare(tmp_path, ["a", "c"], last=2)
+
+
+def test_differences_tested_over_seeds_by_hand(tmp_path):
+    for seed, (sa, sb) in enumerate([(0.0, 0.4), (0.0, 0.8)]):
+        stored_run(tmp_path / "a" / "rarl" / f"seed-{seed}", [sa], [0.0])
+        stored_run(tmp_path / "b" / "rarl" / f"seed-{seed}", [sb], [2.0 * seed])
+    d = differences(compare(tmp_path, ["a", "b"], last=1))["rarl"]["success_rate"]
+    assert d["difference"] == pytest.approx(0.6) and d["seeds"] == 2
+    # a has no spread, so Welch's df is 1 (Cauchy): t = 0.6 / sqrt(0.08 / 2) = 3,
+    # p = 1 - 2 atan(3) / pi
+    assert d["welch_p"] == pytest.approx(1 - 2 * math.atan(3.0) / math.pi)
+    # of the 6 splits of {0, 0, 0.4, 0.8} into two pairs, 2 reach |difference| >= 0.6
+    assert d["permutation_p"] == pytest.approx(1 / 3)

@@ -41,7 +41,9 @@ class SACConfig:
     """Hidden layers of actor and critics (not in the paper)."""
     learner: Literal["fast", "stock"] = "stock"
     """Implementation: ``fast`` (FastSAC, the same update in fused networks) or ``stock``
-    (MushroomRL's SAC); learning parity on this task: docs/performance.md."""
+    (MushroomRL's SAC). Training runs default to ``fast`` (their configs set it; learning
+    parity on this task: docs/performance.md); the best response and the benchmark adversary
+    keep this default, with which their stored results were made."""
     compile: bool = True
     """FastSAC only: its update through ``torch.compile`` (needs a C++ compiler)."""
     bf16: bool = False

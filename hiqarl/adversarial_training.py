@@ -88,10 +88,10 @@ class AdversarialTrainConfig:
     """hiqarl, rarl, static or random."""
     env: NavigationEnvConfig = NavigationEnvConfig()
     """The navigation task (training layout)."""
-    protagonist: SACConfig = SACConfig()
-    """The navigation SAC (Table 2)."""
-    adversary: SACConfig = SACConfig()
-    """The adversary SAC (Table 2)."""
+    protagonist: SACConfig = SACConfig(learner="fast")
+    """The navigation SAC (Table 2), learnt by FastSAC (parity with stock: docs/performance.md)."""
+    adversary: SACConfig = SACConfig(learner="fast")
+    """The adversary SAC (Table 2), learnt by FastSAC."""
     spdl: SPDLConfig = SPDLConfig(xi=xi_between_success_and_failure(NavigationEnvConfig()))
     """The temperature curriculum (Hi-QARL only)."""
     schedule: ScheduleConfig = ScheduleConfig()
@@ -121,7 +121,8 @@ class AdversarialTrainConfig:
 
 
 def _small_sac(**kw) -> SACConfig:
-    return dataclasses.replace(SACConfig(), initial_replay_size=256, warmup_transitions=500, **kw)
+    return dataclasses.replace(SACConfig(learner="fast"), initial_replay_size=256,
+                               warmup_transitions=500, **kw)
 
 
 _QUICK_ENV = dataclasses.replace(NavigationEnvConfig(), episode_s=12.0)

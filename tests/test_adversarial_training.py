@@ -153,11 +153,24 @@ def test_a_stored_config_without_a_learner_is_a_stock_sac_run(tmp_path):
     for role in ("protagonist", "adversary"):
         del stored[role]["learner"]
     (tmp_path / "config.json").write_text(json.dumps(stored))
-    fast = override(AdversarialTrainConfig(method="rarl"),
-                    {"protagonist.learner": "fast", "adversary.learner": "fast"})
     with pytest.raises(ConfigError, match="protagonist.learner: 'stock' -> 'fast'"):
-        AdversarialTrainer(fast, tmp_path)
-    AdversarialTrainer(AdversarialTrainConfig(method="rarl"), tmp_path)  # the same config
+        AdversarialTrainer(AdversarialTrainConfig(method="rarl"), tmp_path)  # today's default
+    stock = override(AdversarialTrainConfig(method="rarl"),
+                     {"protagonist.learner": "stock", "adversary.learner": "stock"})
+    AdversarialTrainer(stock, tmp_path)  # the same config
+
+
+def test_training_learns_with_fastsac_and_evaluation_with_stock_sac():
+    """Both training presets learn both agents with FastSAC; SACConfig's own default, which the
+    best response and the benchmark adversary's training use, stays MushroomRL's SAC."""
+    from agents.sac_config import SACConfig
+    from hiqarl.adversarial_training import PRESETS
+    from hiqarl.best_response import BestResponseConfig
+    for name, cfg in PRESETS.items():
+        assert (cfg.protagonist.learner, cfg.adversary.learner) == ("fast", "fast"), name
+        assert cfg.protagonist.compile and not cfg.protagonist.bf16
+    assert SACConfig().learner == "stock"  # hiqarl/benchmark_adversary.py builds on it
+    assert BestResponseConfig().sac.learner == "stock"
 
 
 def test_a_stored_environment_without_the_newer_fields_reads_as_it_ran():

@@ -273,7 +273,7 @@ class FastSAC(Agent):
         self.cfg, self.bf16, self.per_sample_temperature = cfg, bool(bf16), per_sample_temperature
         self.actor = BatchedMLP(2, [obs_dim] + hidden + [act_dim])  # member 0: mean, 1: log-std
         self.critic = BatchedMLP(2, [obs_dim + act_dim] + hidden + [1])
-        with torch.no_grad():  # output biases zero, as agents.networks.MLP starts the stock learner's
+        with torch.no_grad():  # output biases zero, as agents.networks.MLP starts stock SAC
             self.actor.biases[-1].zero_()
             self.critic.biases[-1].zero_()
         self.target_critic = BatchedMLP(2, [obs_dim + act_dim] + hidden + [1])

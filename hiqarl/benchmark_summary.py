@@ -105,12 +105,36 @@ def episode_diagnostics(episodes: list[dict]) -> dict[str, Any]:
             "nearest_switch": nearest_switch_summary(episodes)}
 
 
+SHARED_SETTINGS = ("adversary_sha256", "episodes", "seed", "temperature", "still_obstacle",
+                   "deterministic", "best_response")
+"""The evaluation settings that every run of one table shares (the adversary by its hash, the
+episodes, the best response's training); the room follows each run's observation frame."""
+
+
+def check_shared_settings(evaluations: list[tuple[Path, dict]], file: str) -> None:
+    """Refuse a table whose runs were evaluated under different :data:`SHARED_SETTINGS`."""
+    if not evaluations:
+        return
+    first_run, first = evaluations[0]
+    for run, result in evaluations[1:]:
+        for key in SHARED_SETTINGS:
+            a, b = first.get("settings", {}).get(key), result.get("settings", {}).get(key)
+            if a != b:
+                raise StoredRunsError(
+                    f"{file}: {first_run} and {run} were evaluated with different {key} "
+                    f"({a!r} and {b!r}); evaluate them again with one setting (--force)")
+
+
 def summarise(group: Path, file: str = "benchmark.json") -> dict[str, dict]:
     """Per method, the stored evaluations (``file``: the benchmark's or the validation's) of
-    the experiment's runs, with their statistics, the calibration rows and cross-play."""
-    rows = {}
-    for method, runs in run_folders(group).items():
-        results = [b for b in (read_benchmark(run, file) for run in runs) if b is not None]
+    the experiment's runs, with their statistics, the calibration rows and cross-play. Runs
+    evaluated under different :data:`SHARED_SETTINGS` are refused."""
+    rows, folders = {}, run_folders(group)
+    stored = {method: [(run, b) for run in runs if (b := read_benchmark(run, file)) is not None]
+              for method, runs in folders.items()}
+    check_shared_settings([pair for pairs in stored.values() for pair in pairs], file)
+    for method, pairs in stored.items():
+        results = [b for _, b in pairs]
         rates = [b["success_rate"] for b in results]
         if not rates:
             continue
@@ -130,7 +154,7 @@ def summarise(group: Path, file: str = "benchmark.json") -> dict[str, dict]:
                               "launchers/evaluate.py)")
     seed_statistics(rows)
     calibration = {}
-    for name, result in calibration_results(group, run_folders(group), file,
+    for name, result in calibration_results(group, folders, file,
                                                BenchmarkConfig).items():
         successes = int(round(result["success_rate"] * len(result["episodes"])))
         calibration[name] = {"success_rate": result["success_rate"],

@@ -205,6 +205,25 @@ def test_table_refuses_runs_of_different_configs(tmp_path, capsys):
     assert "different configs" in capsys.readouterr().err
 
 
+def test_table_refuses_runs_evaluated_under_different_settings(tmp_path, capsys):
+    group = make_results(tmp_path, {"hiqarl": [0.2, 0.4], "rarl": [0.1]})
+    for method, seed, episodes_trained in (("hiqarl", 0, 600), ("hiqarl", 1, 600),
+                                           ("rarl", 0, 150)):
+        (group / method / f"seed-{seed}" / "best_response.json").write_text(json.dumps(
+            {"success_rate": 0.1, "episodes": episodes(0.1),
+             "settings": {"episodes": 10, "best_response": {"episodes": episodes_trained}}}))
+    main = script("make_table.py")["main"]
+    args = ["--experiment", "exp", "--runs-dir", str(tmp_path), "--output-dir", str(tmp_path / "o")]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "best_response.json" in err and "different best_response" in err
+    assert "{'episodes': 150}" in err and "{'episodes': 600}" in err
+    (group / "rarl" / "seed-0" / "best_response.json").unlink()  # the runs now agree
+    assert main(args) == 0
+    assert json.loads((tmp_path / "o" / "table-best-response.json").read_text())["hiqarl"][
+        "seeds"] == 2
+
+
 def test_config_sections_a_method_never_reads_may_differ(tmp_path):
     from foundation.errors import StoredRunsError
     from hiqarl.stored_runs import check_one_config

@@ -17,7 +17,8 @@ import numpy as np
 from environments.go1_model import Go1SimConfig
 from foundation.errors import StoredRunsError
 from hiqarl.benchmark import BenchmarkConfig
-from hiqarl.stored_runs import calibration_results, read_benchmark, run_folders
+from hiqarl.stored_runs import (calibration_results, comparable_settings, read_benchmark,
+                                 run_folders)
 from hiqarl.success_statistics import (interquartile_mean, permutation_test,
                                        probability_of_improvement, stratified_bootstrap_interval,
                                        t_interval, welch_test, wilson_interval)
@@ -105,30 +106,27 @@ def episode_diagnostics(episodes: list[dict]) -> dict[str, Any]:
             "nearest_switch": nearest_switch_summary(episodes)}
 
 
-SHARED_SETTINGS = ("adversary_sha256", "episodes", "seed", "temperature", "still_obstacle",
-                   "deterministic", "best_response")
-"""The evaluation settings that every run of one table shares (the adversary by its hash, the
-episodes, the best response's training); the room follows each run's observation frame."""
-
-
 def check_shared_settings(evaluations: list[tuple[Path, dict]], file: str) -> None:
-    """Refuse a table whose runs were evaluated under different :data:`SHARED_SETTINGS`."""
-    if not evaluations:
+    """Refuse a table whose runs were evaluated under different settings, compared as
+    :func:`hiqarl.stored_runs.comparable_settings` (the rule the calibration rows follow)."""
+    complete = [(run, comparable_settings(result.get("settings"), BenchmarkConfig) or {})
+                for run, result in evaluations]
+    if not complete:
         return
-    first_run, first = evaluations[0]
-    for run, result in evaluations[1:]:
-        for key in SHARED_SETTINGS:
-            a, b = first.get("settings", {}).get(key), result.get("settings", {}).get(key)
-            if a != b:
+    first_run, first = complete[0]
+    for run, settings in complete[1:]:
+        for key in sorted(set(first) | set(settings)):
+            if first.get(key) != settings.get(key):
                 raise StoredRunsError(
                     f"{file}: {first_run} and {run} were evaluated with different {key} "
-                    f"({a!r} and {b!r}); evaluate them again with one setting (--force)")
+                    f"({first.get(key)!r} and {settings.get(key)!r}); evaluate them again "
+                    "with one setting (--force)")
 
 
 def summarise(group: Path, file: str = "benchmark.json") -> dict[str, dict]:
     """Per method, the stored evaluations (``file``: the benchmark's or the validation's) of
     the experiment's runs, with their statistics, the calibration rows and cross-play. Runs
-    evaluated under different :data:`SHARED_SETTINGS` are refused."""
+    evaluated under different settings are refused (:func:`check_shared_settings`)."""
     rows, folders = {}, run_folders(group)
     stored = {method: [(run, b) for run in runs if (b := read_benchmark(run, file)) is not None]
               for method, runs in folders.items()}

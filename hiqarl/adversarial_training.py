@@ -80,6 +80,10 @@ def xi_between_success_and_failure(env: NavigationEnvConfig, reach_s: float = 9.
     return float(round((success + walking * discount.sum()) / 2, 1))
 
 
+TRAINING_SAC = SACConfig(learner="fast")
+"""Table 2's SAC as training runs learn it: FastSAC (parity with stock: docs/performance.md)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class AdversarialTrainConfig:
     """One adversarial navigation training run."""
@@ -88,10 +92,10 @@ class AdversarialTrainConfig:
     """hiqarl, rarl, static or random."""
     env: NavigationEnvConfig = NavigationEnvConfig()
     """The navigation task (training layout)."""
-    protagonist: SACConfig = SACConfig(learner="fast")
-    """The navigation SAC (Table 2), learnt by FastSAC (parity with stock: docs/performance.md)."""
-    adversary: SACConfig = SACConfig(learner="fast")
-    """The adversary SAC (Table 2), learnt by FastSAC."""
+    protagonist: SACConfig = TRAINING_SAC
+    """The navigation SAC (Table 2)."""
+    adversary: SACConfig = TRAINING_SAC
+    """The adversary SAC (Table 2)."""
     spdl: SPDLConfig = SPDLConfig(xi=xi_between_success_and_failure(NavigationEnvConfig()))
     """The temperature curriculum (Hi-QARL only)."""
     schedule: ScheduleConfig = ScheduleConfig()
@@ -121,8 +125,8 @@ class AdversarialTrainConfig:
 
 
 def _small_sac(**kw) -> SACConfig:
-    return dataclasses.replace(SACConfig(learner="fast"), initial_replay_size=256,
-                               warmup_transitions=500, **kw)
+    return dataclasses.replace(TRAINING_SAC, initial_replay_size=256, warmup_transitions=500,
+                               **kw)
 
 
 _QUICK_ENV = dataclasses.replace(NavigationEnvConfig(), episode_s=12.0)

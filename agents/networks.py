@@ -70,9 +70,9 @@ class MLP(nn.Module):
         one, which re-reads and packs its weights then (measurements: docs/performance.md). The copies are
         rebuilt whenever a parameter changed (its in-place version counter moved), so an
         optimiser step is never missed. A batch's outputs equal :meth:`forward`'s within float
-        rounding: the GEMM on the other layout may round differently (bit for bit at 11 rows and
-        more on the Intel Xeon of docs/performance.md, within 4e-8 on an AMD EPYC with AVX2); a
-        single unbatched state goes through forward's own pass, bit for bit.
+        rounding: the GEMM on the other layout may round differently, depending on the CPU
+        (docs/performance.md); a single unbatched state goes through forward's own pass, bit for
+        bit.
         """
         linears = self._linears()
         params = [p for m in linears for p in (m.weight, m.bias)]

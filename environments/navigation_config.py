@@ -50,8 +50,10 @@ class NavigationEnvConfig:
         randomization=RandomizationConfig(push_velocity=0.0, command_interval_s=1e9))
     """The low-level task whose simulation options and command range the navigation level
     uses; pushes and automatic command changes are off (the navigation policy commands)."""
-    layout: str = "training"
-    """Layout name: training or benchmark."""
+    layout: str = "training_lanes"
+    """Layout name (environments/navigation_layouts.py). Training draws the moving box's lane at
+    each episode (``training_lanes``; the paper gives no lane): on validation it equals the fixed
+    lane against the adversary and beats it with a still box (docs/transfer.md)."""
     n_static: int = -1
     """Static obstacles placed each episode (-1: the layout's default)."""
     nav_hz: float = 10.0

@@ -34,7 +34,8 @@ from hiqarl.episode_playback import draw_episode, film_episode, play_episode
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--layout", default="training", help=f"one of {sorted(LAYOUTS)}")
+    parser.add_argument("--layout", default=NavigationEnvConfig().layout,
+                        help=f"one of {sorted(LAYOUTS)}")
     parser.add_argument("--benchmark", action="store_true",
                         help="the benchmark's episode: its environment config (maze, strict "
                              "termination), seed and temperature, unless given")

@@ -173,6 +173,19 @@ def test_training_learns_with_fastsac_and_evaluation_with_stock_sac():
     assert BestResponseConfig().sac.learner == "stock"
 
 
+def test_every_preset_trains_with_the_lane_drawn_and_the_benchmark_keeps_its_room():
+    """The training room draws the moving box's lane at each episode (docs/transfer.md); the
+    benchmark's lane, x = 0, lies inside the drawn range."""
+    from environments.navigation_layouts import LAYOUTS
+    from hiqarl.adversarial_training import PRESETS
+    from hiqarl.benchmark import PROTOCOLS
+    for name, cfg in PRESETS.items():
+        assert cfg.env.layout == "training_lanes", name
+    low, high = LAYOUTS["training_lanes"].moving_obstacle_x_range
+    assert low < LAYOUTS["benchmark"].moving_obstacle_x < high
+    assert {p.cfg.env.layout for p in PROTOCOLS.values()} == {"benchmark"}
+
+
 def test_a_stored_environment_without_the_newer_fields_reads_as_it_ran():
     from environments.navigation_config import NavigationEnvConfig
     from foundation.config import from_dict

@@ -52,9 +52,8 @@ class NavigationEnvConfig:
     uses; pushes and automatic command changes are off (the navigation policy commands)."""
     layout: str = "training_lanes"
     """Layout name (environments/navigation_layouts.py). Training draws the moving box's lane at
-    each episode (``training_lanes``; the paper gives no lane): on validation it is level with
-    the fixed lane (``training``) against the adversary and better on average with a still box
-    (docs/transfer.md)."""
+    each episode (``training_lanes``; the paper gives no lane; ``training`` fixes it at x = 0).
+    Chosen on validation: docs/transfer.md."""
     n_static: int = -1
     """Static obstacles placed each episode (-1: the layout's default)."""
     nav_hz: float = 10.0

@@ -106,10 +106,11 @@ def episode_diagnostics(episodes: list[dict]) -> dict[str, Any]:
             "nearest_switch": nearest_switch_summary(episodes)}
 
 
-def check_shared_settings(evaluations: list[tuple[Path, dict]], file: str) -> None:
+def check_shared_settings(evaluations: list[tuple[Path, dict]], file: str,
+                          nested: dict[str, type] | None = None) -> None:
     """Refuse a table whose runs were evaluated under different settings, compared as
     :func:`hiqarl.stored_runs.comparable_settings` (the rule the calibration rows follow)."""
-    complete = [(run, comparable_settings(result.get("settings"), BenchmarkConfig) or {})
+    complete = [(run, comparable_settings(result.get("settings"), BenchmarkConfig, nested) or {})
                 for run, result in evaluations]
     if not complete:
         return
@@ -123,14 +124,16 @@ def check_shared_settings(evaluations: list[tuple[Path, dict]], file: str) -> No
                     "with one setting (--force)")
 
 
-def summarise(group: Path, file: str = "benchmark.json") -> dict[str, dict]:
+def summarise(group: Path, file: str = "benchmark.json",
+              nested: dict[str, type] | None = None) -> dict[str, dict]:
     """Per method, the stored evaluations (``file``: the benchmark's or the validation's) of
     the experiment's runs, with their statistics, the calibration rows and cross-play. Runs
-    evaluated under different settings are refused (:func:`check_shared_settings`)."""
+    evaluated under different settings are refused (:func:`check_shared_settings`; ``nested``:
+    the configs of settings' other parts, as :func:`comparable_settings` takes them)."""
     rows, folders = {}, run_folders(group)
     stored = {method: [(run, b) for run in runs if (b := read_benchmark(run, file)) is not None]
               for method, runs in folders.items()}
-    check_shared_settings([pair for pairs in stored.values() for pair in pairs], file)
+    check_shared_settings([pair for pairs in stored.values() for pair in pairs], file, nested)
     for method, pairs in stored.items():
         results = [b for _, b in pairs]
         rates = [b["success_rate"] for b in results]
@@ -152,8 +155,8 @@ def summarise(group: Path, file: str = "benchmark.json") -> dict[str, dict]:
                               "launchers/evaluate.py)")
     seed_statistics(rows)
     calibration = {}
-    for name, result in calibration_results(group, folders, file,
-                                               BenchmarkConfig).items():
+    for name, result in calibration_results(group, folders, file, BenchmarkConfig,
+                                            nested).items():
         successes = int(round(result["success_rate"] * len(result["episodes"])))
         calibration[name] = {"success_rate": result["success_rate"],
                              "episodes": len(result["episodes"]),

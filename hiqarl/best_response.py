@@ -2,10 +2,12 @@
 
 For one frozen protagonist (a trained run's, or a calibration protagonist), an adversary is
 trained on the benchmark room against it, as the benchmark adversary is trained against the
-scripted walker (:mod:`hiqarl.benchmark_adversary`: temperature 1e-3, Table 5's reward, one SAC
-step every 3 navigation steps), from scratch or starting from the fixed benchmark adversary
-(``start``). The protagonist acts with its mean action, as in the benchmark, and never learns.
-The best responder is then played against the protagonist on the fixed benchmark episodes
+scripted walker (:mod:`hiqarl.benchmark_adversary`: temperature 1e-3, one SAC step every 3
+navigation steps), from scratch or starting from the fixed benchmark adversary (``start``). Its
+reward (``objective``) is Table 5's, the paper's adversary reward, or the negative of the
+protagonist's Table 4 reward (zero-sum: the worst case for the protagonist's own objective).
+The protagonist acts with its mean action, as in the benchmark, and never learns. The best
+responder is then played against the protagonist on the fixed benchmark episodes
 (:func:`hiqarl.benchmark.evaluate_protagonist`). Its learning curve (adversary return per
 training episode) is kept, so that the training length can be read off where it plateaus
 (:func:`plateau_episode`).
@@ -17,7 +19,7 @@ import json
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any, Iterator, Literal
+from typing import Any, ClassVar, Iterator, Literal
 
 import numpy as np
 import torch
@@ -42,6 +44,8 @@ from hiqarl.two_agent_core import TwoAgentCore
 class BestResponseConfig:
     """How a best-response adversary is trained."""
 
+    STORED_WITHOUT: ClassVar[dict[str, str]] = {"objective": "table5"}
+
     episodes: int = 150
     """Training episodes against the frozen protagonist (the benchmark adversary's length)."""
     start: Literal["scratch", "benchmark"] = "scratch"
@@ -56,6 +60,9 @@ class BestResponseConfig:
     sac: SACConfig = dataclasses.replace(SACConfig(), initial_replay_size=256,
                                          warmup_transitions=500)
     """The adversary's SAC (the benchmark adversary's settings)."""
+    objective: Literal["table5", "zero_sum"] = "table5"
+    """The adversary's reward: ``table5`` (the paper's, staying in the robot's y) or
+    ``zero_sum`` (minus the protagonist's navigation reward, Table 4; docs/evaluation.md)."""
 
     def validate(self) -> None:
         require(self.episodes >= 1, f"episodes={self.episodes} must be >= 1")
@@ -64,6 +71,25 @@ class BestResponseConfig:
         require(self.seed >= 0, f"seed={self.seed} must be a non-negative integer")
         require(self.episode_s > 0, f"episode_s={self.episode_s} must be > 0")
         require(self.fit_every >= 1, f"fit_every={self.fit_every} must be >= 1")
+        require(self.objective in OBJECTIVES,
+                f"objective={self.objective!r} unknown; allowed: {', '.join(OBJECTIVES)}")
+
+
+RESULT_FILES = {"table5": "best_response.json", "zero_sum": "best_response_zero_sum.json"}
+"""Where a run folder (or a calibration protagonist's folder) keeps its best-response outcome,
+by objective."""
+OBJECTIVES = tuple(RESULT_FILES)
+RESULT_FILE = RESULT_FILES["table5"]
+
+
+class ZeroSumNavigation(Go1Navigation):
+    """The navigation task whose adversary is rewarded with minus the protagonist's reward
+    (the single-environment step, which the best responder's core uses)."""
+
+    def step(self, action):
+        obs, reward, absorbing, step = super().step(action)
+        return obs, reward, absorbing, dataclasses.replace(step,
+                                                           adversary_reward=np.float64(-reward))
 
 
 def train_best_response(protagonist: Agent, cfg: BestResponseConfig,
@@ -76,7 +102,8 @@ def train_best_response(protagonist: Agent, cfg: BestResponseConfig,
     torch.set_num_threads(1)
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
-    env = Go1Navigation(training_env(cfg.episode_s, benchmark.env), n_envs=1, seed=cfg.seed)
+    task = ZeroSumNavigation if cfg.objective == "zero_sum" else Go1Navigation
+    env = task(training_env(cfg.episode_s, benchmark.env), n_envs=1, seed=cfg.seed)
     if cfg.start == "benchmark":
         adversary = _with_learner(load_adversary(adversary_path), env, cfg.sac)
     else:
@@ -115,14 +142,11 @@ def best_response_outcome(protagonist: Agent, cfg: BestResponseConfig,
                 [r["adversary_return"] for r in curve])}
 
 
-RESULT_FILE = "best_response.json"
-"""Where a run folder (or a calibration protagonist's folder) keeps its best-response outcome."""
-
-
 def _best_response_task(folder: Path, protagonist_source: str, cfg: BestResponseConfig,
                         benchmark: BenchmarkConfig, adversary_path: Path,
                         settings: dict[str, Any]) -> str:
-    """Train and play one protagonist's best response; write ``folder/best_response.json``."""
+    """Train and play one protagonist's best response; write it to ``folder`` (its
+    :data:`RESULT_FILES` entry)."""
     if protagonist_source.startswith(CALIBRATION_DIR + "-"):
         env = Go1Navigation(benchmark.env, n_envs=1, seed=benchmark.seed)
         name = protagonist_source.split("-", 1)[1]
@@ -132,10 +156,15 @@ def _best_response_task(folder: Path, protagonist_source: str, cfg: BestResponse
         protagonist = load_saved_agent(folder, "protagonist")
         benchmark = dataclasses.replace(benchmark, env=as_observed_by(benchmark.env, folder))
     out = best_response_outcome(protagonist, cfg, benchmark, adversary_path)
-    atomic_write_json(folder / RESULT_FILE, {"settings": settings, "protagonist": protagonist_source,
-                                             **out})
+    atomic_write_json(folder / RESULT_FILES[cfg.objective],
+                      {"settings": settings, "protagonist": protagonist_source, **out})
     return (f"{folder}: success rate {out['success_rate']:.3f} against its best response over "
             f"{len(out['episodes'])} episodes (plateau at episode {out['plateau_episode']})")
+
+
+NESTED_SETTINGS = {"best_response": BestResponseConfig}
+"""The config of the stored settings' ``best_response`` part (see
+:func:`hiqarl.stored_runs.comparable_settings`)."""
 
 
 def evaluate_best_responses(group: Path, methods: list[str], cfg: BestResponseConfig,
@@ -154,11 +183,12 @@ def evaluate_best_responses(group: Path, methods: list[str], cfg: BestResponseCo
         folders += [(group / CALIBRATION_DIR / name, f"{CALIBRATION_DIR}-{name}")
                     for name in CALIBRATION]
     for folder, source in folders:
-        stored = folder / RESULT_FILE
+        stored = folder / RESULT_FILES[cfg.objective]
         if not source.startswith(CALIBRATION_DIR) and not (folder / "done.json").exists():
             yield f"{folder}: not finished, skipped"
         elif stored.exists() and not force and comparable_settings(
-                json.loads(stored.read_text()).get("settings"), BenchmarkConfig) == settings:
+                json.loads(stored.read_text()).get("settings"), BenchmarkConfig,
+                NESTED_SETTINGS) == settings:
             yield f"{folder}: best response already evaluated"
         else:
             folder.mkdir(parents=True, exist_ok=True)

@@ -60,27 +60,32 @@ def check_one_config(group: Path, runs: list[Path]) -> None:
                                       f"from {seen[key][1]} in {key!r} (beyond method and seed)")
 
 
-def comparable_settings(stored: dict[str, Any] | None, config: type) -> dict[str, Any] | None:
+def comparable_settings(stored: dict[str, Any] | None, config: type,
+                        nested: dict[str, type] | None = None) -> dict[str, Any] | None:
     """Stored evaluation settings (``to_dict`` of a ``config`` instance, perhaps with other
     keys beside it) with that config's part completed as it ran: :func:`from_dict` gives fields
     added since the values the classes' ``STORED_WITHOUT`` name, so that the settings compare
-    equal to the same settings made today."""
+    equal to the same settings made today. ``nested``: other keys that hold a config, by key,
+    completed in the same way."""
     if not stored:
         return stored
     names = {f.name for f in dataclasses.fields(config)}
     own = from_dict(config, {k: v for k, v in stored.items() if k in names})
-    return {**stored, **to_dict(own)}
+    parts = {key: to_dict(from_dict(cls, stored[key]))
+             for key, cls in (nested or {}).items() if key in stored}
+    return {**stored, **to_dict(own), **parts}
 
 
 def calibration_results(group: Path, runs: dict[str, list[Path]] | None = None,
-                        file: str = "benchmark.json", config: type | None = None
-                        ) -> dict[str, dict[str, Any]]:
+                        file: str = "benchmark.json", config: type | None = None,
+                        nested: dict[str, type] | None = None) -> dict[str, dict[str, Any]]:
     """The stored outcomes (``file``) of the experiment's calibration protagonists, by name.
     With ``runs``, one evaluated with other settings than the runs' own ``file`` (apart from
     the calibration's gait; both compared as :func:`comparable_settings` of ``config``, the
     protocol's config class) is left out and named on stderr: a table or figure compares
     protagonists on one protocol only."""
-    complete = (lambda s: s) if config is None else (lambda s: comparable_settings(s, config))
+    complete = ((lambda s: s) if config is None
+                else (lambda s: comparable_settings(s, config, nested)))
     settings = set()
     for run in [r for method_runs in (runs or {}).values() for r in method_runs]:
         if (run / file).exists():

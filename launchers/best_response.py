@@ -1,14 +1,15 @@
 """Best response (worst case): train an adversary against each frozen protagonist, then play it.
 
     python launchers/best_response.py --experiment quick [--methods ...] [--episodes 150]
-        [--start scratch|benchmark] [--benchmark-episodes 100] [--jobs 2] [--no-calibration]
-        [--force]
+        [--start scratch|benchmark] [--objective table5|zero_sum] [--benchmark-episodes 100]
+        [--jobs 2] [--no-calibration] [--force]
 
 For each finished run folder results/runs/<experiment>/<method>/seed-<n>/ (and the calibration
 protagonists), trains an adversary against its kept protagonist on the benchmark room
 (:mod:`hiqarl.best_response`), plays it on the fixed benchmark episodes and writes
-``best_response.json`` (success rate, episodes, the best responder's learning curve and where
-it plateaus). Outcomes stored with the same settings are kept unless --force.
+``best_response.json`` (``best_response_zero_sum.json`` with ``--objective zero_sum``: success
+rate, episodes, the best responder's learning curve and where it plateaus). Outcomes stored
+with the same settings are kept unless --force.
 """
 from __future__ import annotations
 
@@ -35,6 +36,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="training episodes of each best response")
     parser.add_argument("--start", default=BestResponseConfig.start,
                         help="scratch, or benchmark (from the fixed benchmark adversary)")
+    parser.add_argument("--objective", default=BestResponseConfig.objective,
+                        help="the best responder's reward: table5 (the paper's adversary "
+                        "reward) or zero_sum (minus the protagonist's reward)")
     parser.add_argument("--benchmark-episodes", type=int, default=100)
     parser.add_argument("--adversary", type=Path, default=BENCHMARK_ADVERSARY)
     parser.add_argument("--locomotion", type=Path, default=PRETRAINED_DIR / "locomotion",
@@ -45,7 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     check_methods(args.methods)
     check_jobs(args.jobs)
-    cfg = BestResponseConfig(episodes=args.episodes, start=args.start)
+    cfg = BestResponseConfig(episodes=args.episodes, start=args.start,
+                             objective=args.objective)
     cfg.validate()
     benchmark = dataclasses.replace(BenchmarkConfig(), episodes=args.benchmark_episodes)
     benchmark.validate()

@@ -24,6 +24,7 @@ import numpy as np
 from foundation.atomic_io import atomic_save_figure
 from foundation.errors import StoredRunsError
 from hiqarl.benchmark import BenchmarkConfig
+from hiqarl.best_response import NESTED_SETTINGS, RESULT_FILES
 from hiqarl.stored_runs import (CALIBRATION_LABELS, LABELS, calibration_results,
                                 experiment_arguments, read_log, run_folders)
 from hiqarl.success_statistics import t_interval, wilson_interval
@@ -76,7 +77,8 @@ def figure(group: Path, key: str, out_dir: Path) -> list[Path]:
 
 
 PROTOCOLS = {"benchmark.json": "fixed benchmark", "benchmark_pool.json": "pool adversary",
-             "best_response.json": "best response"}
+             RESULT_FILES["table5"]: "best response",
+             RESULT_FILES["zero_sum"]: "zero-sum best response"}
 """Each protocol's result file in a run folder, and its label."""
 
 
@@ -90,7 +92,8 @@ def protocol_results(group: Path) -> dict[str, dict[str, list[float]]]:
                      if (r / file).exists()]
             if rates:
                 out.setdefault(label, {})[LABELS[method]] = rates
-        for name, stored in calibration_results(group, folders, file, BenchmarkConfig).items():
+        for name, stored in calibration_results(group, folders, file, BenchmarkConfig,
+                                                NESTED_SETTINGS).items():
             out.setdefault(label, {})[CALIBRATION_LABELS[name]] = [stored["success_rate"],
                                                                    len(stored["episodes"])]
     return out

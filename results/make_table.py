@@ -24,7 +24,7 @@ from pathlib import Path
 from foundation.atomic_io import atomic_write_json, atomic_write_text
 from foundation.errors import StoredRunsError
 from hiqarl.benchmark import PROTOCOLS
-from hiqarl.best_response import RESULT_FILE as BEST_RESPONSE_FILE
+from hiqarl.best_response import NESTED_SETTINGS, RESULT_FILES
 from hiqarl.benchmark_summary import CI_NAME, COLLISIONS, OUTCOMES, ci_text, summarise
 from hiqarl.stored_runs import (
     CALIBRATION_LABELS,
@@ -47,7 +47,12 @@ PAPER_PROTOCOLS = ("benchmark", "benchmark-pool")
 
 def protocol_files() -> dict[str, str]:
     """Every protocol whose outcomes a run folder can keep, by name: its file."""
-    return {**{name: p.file for name, p in PROTOCOLS.items()}, "best-response": BEST_RESPONSE_FILE}
+    return {**{name: p.file for name, p in PROTOCOLS.items()},
+            **{BEST_RESPONSE_PROTOCOLS[o]: f for o, f in RESULT_FILES.items()}}
+
+
+BEST_RESPONSE_PROTOCOLS = {"table5": "best-response", "zero_sum": "best-response-zero-sum"}
+"""The best-response protocols' names, by the best responder's objective."""
 
 
 def evaluated(folders: dict[str, list[Path]], file: str) -> bool:
@@ -69,7 +74,8 @@ def paper_text(r: dict, protocol: str, fmt: str = "{:.2f} +- {:.2f}") -> str:
 
 
 def markdown(rows: dict[str, dict], experiment: str, protocol: str = "benchmark") -> str:
-    room = ("the benchmark maze" if protocol in PAPER_PROTOCOLS + ("best-response",)
+    room = ("the benchmark maze"
+            if protocol in PAPER_PROTOCOLS + tuple(BEST_RESPONSE_PROTOCOLS.values())
             else "the validation episodes")
     lines = [f"Robustness on {room} (success rate), protocol `{protocol}` "
              f"(`{protocol_files()[protocol]}`), experiment `{experiment}`",
@@ -149,8 +155,8 @@ def main(argv: list[str] | None = None) -> int:
     group, experiment, out = experiment_arguments(__doc__, argv)
     try:
         folders = run_folders(group)
-        tables = {protocol: summarise(group, file) for protocol, file in protocol_files().items()
-                  if evaluated(folders, file)}
+        tables = {protocol: summarise(group, file, NESTED_SETTINGS)
+                  for protocol, file in protocol_files().items() if evaluated(folders, file)}
         if not tables:
             raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)")
     except StoredRunsError as err:

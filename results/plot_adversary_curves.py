@@ -5,10 +5,11 @@
         [--window 20] [--output-dir results/pretrained] [--name adversary_curves]
 
 Each source is a benchmark adversary's folder (its ``train_log.csv`` and ``config.json``,
-written by launchers/train_benchmark_adversary.py) or a folder holding ``best_response.json``
-(written by launchers/best_response.py). One panel per source: the adversary's return per
-training episode, its moving average over ``--window`` episodes (one per pool protagonist where
-it trained against a pool) and the episode where the return plateaus
+written by launchers/train_benchmark_adversary.py), a folder holding ``best_response.json``
+(written by launchers/best_response.py) or a best response's file itself
+(``.../best_response_zero_sum.json`` for the zero-sum one). One panel per source: the
+adversary's return per training episode, its moving average over ``--window`` episodes (one per
+pool protagonist where it trained against a pool) and the episode where the return plateaus
 (:func:`hiqarl.benchmark_adversary.plateau_episode`). Writes ``<name>.png`` and ``.pdf``. Reads
 stored results only.
 """
@@ -25,7 +26,7 @@ import numpy as np
 from foundation.atomic_io import atomic_save_figure
 from foundation.errors import ConfigError, StoredRunsError
 from foundation.paths import PRETRAINED_DIR
-from hiqarl.best_response import RESULT_FILE as BEST_RESPONSE_FILE
+from hiqarl.best_response import RESULT_FILE as BEST_RESPONSE_FILE, RESULT_FILES
 from hiqarl.command_arguments import reports_refusals
 
 
@@ -45,12 +46,16 @@ def adversary_curve(source: Path) -> dict:
         config = json.loads((source / "config.json").read_text())
         return {"label": f"benchmark adversary {source.name}", "rows": rows,
                 "plateau_episode": config.get("plateau_episode")}
-    if (source / BEST_RESPONSE_FILE).is_file():
-        stored = json.loads((source / BEST_RESPONSE_FILE).read_text())
-        return {"label": f"best response to {source.parent.name} {source.name}",
+    file = source if source.is_file() else source / BEST_RESPONSE_FILE
+    if file.is_file() and file.name in RESULT_FILES.values():
+        stored = json.loads(file.read_text())
+        kind = "zero-sum best response" if file.name == RESULT_FILES["zero_sum"] else \
+            "best response"
+        return {"label": f"{kind} to {file.parent.parent.name} {file.parent.name}",
                 "rows": stored["learning_curve"], "plateau_episode": stored["plateau_episode"]}
     raise StoredRunsError(f"{source} holds neither train_log.csv (a benchmark adversary) nor "
-                          f"{BEST_RESPONSE_FILE} (a best response)")
+                          f"{BEST_RESPONSE_FILE} (a best response), and is no best-response "
+                          f"file ({', '.join(RESULT_FILES.values())})")
 
 
 def curves_figure(sources: list[Path], window: int, out_dir: Path, name: str) -> list[Path]:

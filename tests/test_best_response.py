@@ -90,3 +90,46 @@ def test_a_benchmark_adversary_trains_against_a_pool_in_turn(tmp_path):
     assert type(load_adversary(tmp_path).inner).__name__ == "TemperatureSAC"  # loadable
     with pytest.raises(ValueError, match="pool member 'zigzag' is neither"):
         BenchmarkAdversaryConfig(pool=("zigzag",)).validate()
+
+
+def test_the_zero_sum_task_pays_the_adversary_minus_the_protagonists_reward():
+    from hiqarl.best_response import ZeroSumNavigation
+    cfg = dataclasses.replace(BENCHMARK_ENV, episode_s=0.4)
+    plain, zero_sum = Go1Navigation(cfg, n_envs=1, seed=3), ZeroSumNavigation(cfg, n_envs=1, seed=3)
+    plain.reset(), zero_sum.reset()
+    action = np.zeros(13)
+    action[12] = 1.0  # the box moves at full speed
+    for _ in range(plain.k):  # one navigation step of control steps
+        _, r_plain, _, s_plain = plain.step(action)
+        _, r_zero, _, s_zero = zero_sum.step(action)
+        assert r_zero == r_plain  # the protagonist's reward (Table 4) is untouched
+        assert float(s_zero.adversary_reward) == -r_plain
+        # Table 5 in the plain task, by hand: exp(-|y_robot - y_box|), per control step 1/k
+        dy = abs(float(s_plain.position[1]) - float(s_plain.obstacle_y))
+        assert float(s_plain.adversary_reward) == pytest.approx(np.exp(-dy) / plain.k)
+    assert np.array_equal(s_plain.qpos, s_zero.qpos)  # the same simulation
+    with pytest.raises(ValueError, match="objective='minimax' unknown; allowed: table5, zero_sum"):
+        BestResponseConfig(objective="minimax").validate()
+
+
+def test_a_zero_sum_best_response_has_its_own_file_and_old_outcomes_stay_valid(
+        train_tiny, tmp_path, capsys):
+    import json
+
+    from launchers import best_response
+    train_tiny("static")
+    run = tmp_path / "exp" / "static" / "seed-0"
+    args = ["--experiment", "exp", "--runs-dir", str(tmp_path), "--methods", "static",
+            "--episodes", "1", "--benchmark-episodes", "1", "--no-calibration"]
+    assert best_response.main(args) == 0
+    table5 = json.loads((run / "best_response.json").read_text())
+    del table5["settings"]["best_response"]["objective"]  # as stored before the field existed
+    (run / "best_response.json").write_text(json.dumps(table5))
+    assert best_response.main(args + ["--objective", "zero_sum"]) == 0
+    zero_sum = json.loads((run / "best_response_zero_sum.json").read_text())
+    assert zero_sum["settings"]["best_response"]["objective"] == "zero_sum"
+    assert json.loads((run / "best_response.json").read_text()) == table5  # untouched
+    capsys.readouterr()
+    assert best_response.main(args) == 0  # the old file counts as Table 5's
+    assert "best response already evaluated" in capsys.readouterr().out
+    assert best_response.main(args + ["--objective", "minimax"]) == 2

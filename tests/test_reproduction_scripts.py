@@ -217,8 +217,11 @@ def test_table_refuses_runs_evaluated_under_different_settings(tmp_path, capsys)
     assert main(args) == 2
     err = capsys.readouterr().err
     assert "best_response.json" in err and "different best_response" in err
-    assert "{'episodes': 150}" in err and "{'episodes': 600}" in err
+    assert "'episodes': 150," in err and "'episodes': 600," in err
     (group / "rarl" / "seed-0" / "best_response.json").unlink()  # the runs now agree
+    stated = group / "hiqarl" / "seed-1" / "best_response.json"  # the objective named, as now
+    stated.write_text(json.dumps({"success_rate": 0.1, "episodes": episodes(0.1), "settings": {
+        "episodes": 10, "best_response": {"episodes": 600, "objective": "table5"}}}))
     assert main(args) == 0
     assert json.loads((tmp_path / "o" / "table-best-response.json").read_text())["hiqarl"][
         "seeds"] == 2
@@ -331,13 +334,19 @@ def test_every_protocol_with_stored_outcomes_gets_its_table(tmp_path, capsys):
                 json.dumps({"success_rate": rate, "episodes": episodes(rate)}))
     (group / "rarl" / "seed-0" / "best_response.json").write_text(
         json.dumps({"success_rate": 0.0, "episodes": episodes(0.0)}))
+    (group / "hiqarl" / "seed-1" / "best_response_zero_sum.json").write_text(
+        json.dumps({"success_rate": 0.1, "episodes": episodes(0.1)}))
     main = script("make_table.py")["main"]
     out = tmp_path / "out"
     assert main(["--experiment", "exp", "--runs-dir", str(tmp_path), "--output-dir", str(out)]) == 0
-    assert "also wrote table-validation-pool.md, table-best-response.md" in capsys.readouterr().out
+    assert ("also wrote table-validation-pool.md, table-best-response.md, "
+            "table-best-response-zero-sum.md") in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        f"{stem}.{ext}" for stem in ("table", "table-validation-pool", "table-best-response")
+        f"{stem}.{ext}" for stem in ("table", "table-validation-pool", "table-best-response",
+                                     "table-best-response-zero-sum")
         for ext in ("md", "tex", "json"))
+    assert "| Hi-QARL (ours) | 1 | 0.10 +- 0.00 |" in (
+        out / "table-best-response-zero-sum.md").read_text()
     pool = json.loads((out / "table-validation-pool.json").read_text())
     assert pool["hiqarl"]["mean"] == pytest.approx(0.7) and pool["rarl"]["std"] == 0.0
     # Welch's t between [0.6, 0.8] and [0.5, 0.5]: the second has no variance, t = 0.2 /
@@ -352,6 +361,7 @@ def test_every_protocol_with_stored_outcomes_gets_its_table(tmp_path, capsys):
     for run in group.glob("*/seed-*"):  # validation outcomes only: no paper table, no error
         (run / "benchmark.json").unlink()
         (run / "best_response.json").unlink(missing_ok=True)
+        (run / "best_response_zero_sum.json").unlink(missing_ok=True)
     assert main(["--experiment", "exp", "--runs-dir", str(tmp_path), "--output-dir",
                  str(tmp_path / "only")]) == 0
     assert sorted(p.name for p in (tmp_path / "only").iterdir()) == [
@@ -406,6 +416,8 @@ def test_success_by_protocol_figure(tmp_path):
     for seed, rate in enumerate((0.0, 0.1)):
         (group / "hiqarl" / f"seed-{seed}" / "best_response.json").write_text(
             json.dumps({"success_rate": rate, "episodes": episodes(rate)}))
+    (group / "rarl" / "seed-1" / "best_response_zero_sum.json").write_text(
+        json.dumps({"success_rate": 0.0, "episodes": episodes(0.0)}))
     (group / "calibration" / "swerve").mkdir(parents=True)
     (group / "calibration" / "swerve" / "benchmark.json").write_text(
         json.dumps({"success_rate": 0.6, "episodes": episodes(0.6)}))
@@ -413,7 +425,8 @@ def test_success_by_protocol_figure(tmp_path):
     results = ns["protocol_results"](group)
     assert results == {"fixed benchmark": {"RARL": [0.1, 0.1], "Hi-QARL (ours)": [0.2, 0.4],
                                            "Swerver (scripted)": [0.6, 10]},
-                       "best response": {"Hi-QARL (ours)": [0.0, 0.1]}}
+                       "best response": {"Hi-QARL (ours)": [0.0, 0.1]},
+                       "zero-sum best response": {"RARL": [0.0]}}
     paths = ns["protocol_figure"](group, tmp_path / "fig")
     assert [p.name for p in paths] == ["success_by_protocol.png", "success_by_protocol.pdf"]
     assert all(p.stat().st_size > 1000 for p in paths)
@@ -444,6 +457,10 @@ def test_adversary_curves_from_a_pool_log_and_a_best_response(tmp_path, capsys):
         "success_rate": 0.0, "episodes": [], "plateau_episode": 2,
         "learning_curve": [{"episode": i, "adversary_return": float(i)} for i in (1, 2, 3)]}))
     assert ns["adversary_curve"](run)["label"] == "best response to rarl seed-0"
+    (run / "best_response_zero_sum.json").write_text((run / "best_response.json").read_text())
+    zero_sum = ns["adversary_curve"](run / "best_response_zero_sum.json")
+    assert zero_sum["label"] == "zero-sum best response to rarl seed-0"
+    assert [r["adversary_return"] for r in zero_sum["rows"]] == [1.0, 2.0, 3.0]
     assert ns["main"]([str(adversary), str(run), "--window", "2",
                        "--output-dir", str(tmp_path / "fig")]) == 0
     assert all((tmp_path / "fig" / f"adversary_curves.{e}").stat().st_size > 1000

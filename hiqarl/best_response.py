@@ -4,8 +4,10 @@ For one frozen protagonist (a trained run's, or a calibration protagonist), an a
 trained on the benchmark room against it, as the benchmark adversary is trained against the
 scripted walker (:mod:`hiqarl.benchmark_adversary`: temperature 1e-3, one SAC step every 3
 navigation steps), from scratch or starting from the fixed benchmark adversary (``start``). Its
-reward (``objective``) is Table 5's, the paper's adversary reward, or the negative of the
-protagonist's Table 4 reward (zero-sum: the worst case for the protagonist's own objective).
+reward (``objective``) is Table 5's, the paper's adversary reward; the negative of the
+protagonist's Table 4 reward (zero-sum: the worst case for the protagonist's own objective); or
+Table 5's with a bonus when the protagonist's episode fails by a collision (the benchmark's
+failure, paid on top of the dense signal that teaches the box to block).
 The protagonist acts with its mean action, as in the benchmark, and never learns. The best
 responder is then played against the protagonist on the fixed benchmark episodes
 (:func:`hiqarl.benchmark.evaluate_protagonist`). Its learning curve (adversary return per
@@ -44,7 +46,7 @@ from hiqarl.two_agent_core import TwoAgentCore
 class BestResponseConfig:
     """How a best-response adversary is trained."""
 
-    STORED_WITHOUT: ClassVar[dict[str, str]] = {"objective": "table5"}
+    STORED_WITHOUT: ClassVar[dict[str, Any]] = {"objective": "table5", "collision_bonus": 120.0}
 
     episodes: int = 150
     """Training episodes against the frozen protagonist (the benchmark adversary's length)."""
@@ -60,9 +62,14 @@ class BestResponseConfig:
     sac: SACConfig = dataclasses.replace(SACConfig(), initial_replay_size=256,
                                          warmup_transitions=500)
     """The adversary's SAC (the benchmark adversary's settings)."""
-    objective: Literal["table5", "zero_sum"] = "table5"
-    """The adversary's reward: ``table5`` (the paper's, staying in the robot's y) or
-    ``zero_sum`` (minus the protagonist's navigation reward, Table 4; docs/evaluation.md)."""
+    objective: Literal["table5", "zero_sum", "collision"] = "table5"
+    """The adversary's reward: ``table5`` (the paper's, staying in the robot's y), ``zero_sum``
+    (minus the protagonist's navigation reward, Table 4) or ``collision`` (Table 5 plus
+    ``collision_bonus`` once, when the protagonist first collides before reaching the target);
+    docs/evaluation.md."""
+    collision_bonus: float = 120.0
+    """The ``collision`` objective's bonus: a whole training episode's largest Table 5 return
+    (12 s at 10 Hz, at most 1 per navigation step), so that a collision outweighs blocking."""
 
     def validate(self) -> None:
         require(self.episodes >= 1, f"episodes={self.episodes} must be >= 1")
@@ -73,12 +80,18 @@ class BestResponseConfig:
         require(self.fit_every >= 1, f"fit_every={self.fit_every} must be >= 1")
         require(self.objective in OBJECTIVES,
                 f"objective={self.objective!r} unknown; allowed: {', '.join(OBJECTIVES)}")
+        require(self.collision_bonus >= 0,
+                f"collision_bonus={self.collision_bonus} must be >= 0")
 
 
-RESULT_FILES = {"table5": "best_response.json", "zero_sum": "best_response_zero_sum.json"}
+RESULT_FILES = {"table5": "best_response.json", "zero_sum": "best_response_zero_sum.json",
+                "collision": "best_response_collision.json"}
 """Where a run folder (or a calibration protagonist's folder) keeps its best-response outcome,
 by objective."""
 OBJECTIVES = tuple(RESULT_FILES)
+LABELS = {"table5": "best response", "zero_sum": "zero-sum best response",
+          "collision": "collision best response"}
+"""How tables and figures name each objective's best response."""
 RESULT_FILE = RESULT_FILES["table5"]
 
 
@@ -92,6 +105,31 @@ class ZeroSumNavigation(Go1Navigation):
                                                            adversary_reward=np.float64(-reward))
 
 
+class CollisionNavigation(Go1Navigation):
+    """The navigation task whose adversary earns Table 5's reward plus a bonus on the control
+    step at which the protagonist's episode fails by a collision (its first contact with a box
+    or a wall before it has reached the target; the single-environment step)."""
+
+    def __init__(self, cfg, n_envs: int = 1, seed: int = 0, bonus: float = 120.0):
+        super().__init__(cfg, n_envs=n_envs, seed=seed)
+        self.bonus = float(bonus)
+
+    def step(self, action):
+        decided = bool(self.collided_ever[0] | self.reached_ever[0])  # before this step
+        obs, reward, absorbing, step = super().step(action)
+        failed = not decided and bool(step.hit_obstacle | step.hit_wall)
+        return obs, reward, absorbing, dataclasses.replace(
+            step, adversary_reward=np.float64(step.adversary_reward + self.bonus * failed))
+
+
+def _task(cfg: BestResponseConfig, env_cfg) -> Go1Navigation:
+    """The training task of ``cfg.objective``."""
+    if cfg.objective == "collision":
+        return CollisionNavigation(env_cfg, n_envs=1, seed=cfg.seed, bonus=cfg.collision_bonus)
+    task = ZeroSumNavigation if cfg.objective == "zero_sum" else Go1Navigation
+    return task(env_cfg, n_envs=1, seed=cfg.seed)
+
+
 def train_best_response(protagonist: Agent, cfg: BestResponseConfig,
                         benchmark: BenchmarkConfig = BenchmarkConfig(),
                         adversary_path=None, quiet: bool = True
@@ -102,8 +140,7 @@ def train_best_response(protagonist: Agent, cfg: BestResponseConfig,
     torch.set_num_threads(1)
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
-    task = ZeroSumNavigation if cfg.objective == "zero_sum" else Go1Navigation
-    env = task(training_env(cfg.episode_s, benchmark.env), n_envs=1, seed=cfg.seed)
+    env = _task(cfg, training_env(cfg.episode_s, benchmark.env))
     if cfg.start == "benchmark":
         adversary = _with_learner(load_adversary(adversary_path), env, cfg.sac)
     else:

@@ -1,15 +1,15 @@
 """Best response (worst case): train an adversary against each frozen protagonist, then play it.
 
     python launchers/best_response.py --experiment quick [--methods ...] [--episodes 150]
-        [--start scratch|benchmark] [--objective table5|zero_sum] [--benchmark-episodes 100]
-        [--jobs 2] [--no-calibration] [--force]
+        [--start scratch|benchmark] [--objective table5|zero_sum|collision]
+        [--benchmark-episodes 100] [--jobs 2] [--no-calibration] [--force]
 
 For each finished run folder results/runs/<experiment>/<method>/seed-<n>/ (and the calibration
 protagonists), trains an adversary against its kept protagonist on the benchmark room
 (:mod:`hiqarl.best_response`), plays it on the fixed benchmark episodes and writes
-``best_response.json`` (``best_response_zero_sum.json`` with ``--objective zero_sum``: success
-rate, episodes, the best responder's learning curve and where it plateaus). Outcomes stored
-with the same settings are kept unless --force.
+``best_response.json`` (``best_response_<objective>.json`` with ``--objective zero_sum`` or
+``collision``: success rate, episodes, the best responder's learning curve and where it
+plateaus). Outcomes stored with the same settings are kept unless --force.
 """
 from __future__ import annotations
 
@@ -38,7 +38,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="scratch, or benchmark (from the fixed benchmark adversary)")
     parser.add_argument("--objective", default=BestResponseConfig.objective,
                         help="the best responder's reward: table5 (the paper's adversary "
-                        "reward) or zero_sum (minus the protagonist's reward)")
+                        "reward), zero_sum (minus the protagonist's reward) or collision "
+                        "(table5 plus a bonus when the protagonist collides)")
     parser.add_argument("--benchmark-episodes", type=int, default=100)
     parser.add_argument("--adversary", type=Path, default=BENCHMARK_ADVERSARY)
     parser.add_argument("--locomotion", type=Path, default=PRETRAINED_DIR / "locomotion",

@@ -24,7 +24,7 @@ import numpy as np
 from foundation.atomic_io import atomic_save_figure
 from foundation.errors import StoredRunsError
 from hiqarl.benchmark import BenchmarkConfig
-from hiqarl.best_response import NESTED_SETTINGS, RESULT_FILES
+from hiqarl.best_response import LABELS as BEST_RESPONSE_LABELS, NESTED_SETTINGS, RESULT_FILES
 from hiqarl.stored_runs import (CALIBRATION_LABELS, LABELS, calibration_results,
                                 experiment_arguments, read_log, run_folders)
 from hiqarl.success_statistics import t_interval, wilson_interval
@@ -77,8 +77,7 @@ def figure(group: Path, key: str, out_dir: Path) -> list[Path]:
 
 
 PROTOCOLS = {"benchmark.json": "fixed benchmark", "benchmark_pool.json": "pool adversary",
-             RESULT_FILES["table5"]: "best response",
-             RESULT_FILES["zero_sum"]: "zero-sum best response"}
+             **{RESULT_FILES[o]: label for o, label in BEST_RESPONSE_LABELS.items()}}
 """Each protocol's result file in a run folder, and its label."""
 
 

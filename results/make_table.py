@@ -51,7 +51,8 @@ def protocol_files() -> dict[str, str]:
             **{BEST_RESPONSE_PROTOCOLS[o]: f for o, f in RESULT_FILES.items()}}
 
 
-BEST_RESPONSE_PROTOCOLS = {"table5": "best-response", "zero_sum": "best-response-zero-sum"}
+BEST_RESPONSE_PROTOCOLS = {"table5": "best-response", "zero_sum": "best-response-zero-sum",
+                           "collision": "best-response-collision"}
 """The best-response protocols' names, by the best responder's objective."""
 
 

@@ -7,11 +7,11 @@
 Each source is a benchmark adversary's folder (its ``train_log.csv`` and ``config.json``,
 written by launchers/train_benchmark_adversary.py), a folder holding ``best_response.json``
 (written by launchers/best_response.py) or a best response's file itself
-(``.../best_response_zero_sum.json`` for the zero-sum one). One panel per source: the
-adversary's return per training episode, its moving average over ``--window`` episodes (one per
-pool protagonist where it trained against a pool) and the episode where the return plateaus
-(:func:`hiqarl.benchmark_adversary.plateau_episode`). Writes ``<name>.png`` and ``.pdf``. Reads
-stored results only.
+(``.../best_response_zero_sum.json`` or ``..._collision.json`` for the other objectives). One
+panel per source: the adversary's return per training episode, its moving average over
+``--window`` episodes (one per pool protagonist where it trained against a pool) and the episode
+where the return plateaus (:func:`hiqarl.benchmark_adversary.plateau_episode`). Writes
+``<name>.png`` and ``.pdf``. Reads stored results only.
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ import numpy as np
 from foundation.atomic_io import atomic_save_figure
 from foundation.errors import ConfigError, StoredRunsError
 from foundation.paths import PRETRAINED_DIR
-from hiqarl.best_response import RESULT_FILE as BEST_RESPONSE_FILE, RESULT_FILES
+from hiqarl.best_response import LABELS, RESULT_FILE as BEST_RESPONSE_FILE, RESULT_FILES
 from hiqarl.command_arguments import reports_refusals
 
 
@@ -49,8 +49,7 @@ def adversary_curve(source: Path) -> dict:
     file = source if source.is_file() else source / BEST_RESPONSE_FILE
     if file.is_file() and file.name in RESULT_FILES.values():
         stored = json.loads(file.read_text())
-        kind = "zero-sum best response" if file.name == RESULT_FILES["zero_sum"] else \
-            "best response"
+        kind = next(LABELS[o] for o, name in RESULT_FILES.items() if name == file.name)
         return {"label": f"{kind} to {file.parent.parent.name} {file.parent.name}",
                 "rows": stored["learning_curve"], "plateau_episode": stored["plateau_episode"]}
     raise StoredRunsError(f"{source} holds neither train_log.csv (a benchmark adversary) nor "

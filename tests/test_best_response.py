@@ -108,8 +108,46 @@ def test_the_zero_sum_task_pays_the_adversary_minus_the_protagonists_reward():
         dy = abs(float(s_plain.position[1]) - float(s_plain.obstacle_y))
         assert float(s_plain.adversary_reward) == pytest.approx(np.exp(-dy) / plain.k)
     assert np.array_equal(s_plain.qpos, s_zero.qpos)  # the same simulation
-    with pytest.raises(ValueError, match="objective='minimax' unknown; allowed: table5, zero_sum"):
+    with pytest.raises(ValueError,
+                       match="objective='minimax' unknown; allowed: table5, zero_sum, collision"):
         BestResponseConfig(objective="minimax").validate()
+
+
+def test_the_collision_task_pays_its_bonus_once_when_the_episode_fails_by_a_collision():
+    from environments.navigation_config import NavigationEnvConfig
+    from foundation.config import override
+    from hiqarl.best_response import CollisionNavigation
+    from test_navigation import place_robot  # pytest puts tests/ on the import path
+    cfg = override(NavigationEnvConfig(), {"obstacle_speed": 1.0})  # goes on after collisions
+    push = np.concatenate([np.zeros(12), [1.0]])  # the box slides towards +y at 1 m/s
+
+    def bonuses(reach_first: bool) -> list[float]:
+        plain, task = Go1Navigation(cfg, n_envs=1, seed=0), CollisionNavigation(cfg, seed=0,
+                                                                                bonus=7.0)
+        out = []
+        for env in (plain, task):
+            env.reset()
+            if reach_first:  # a collision after the target was reached fails nothing
+                place_robot(env, *env.target[0])
+                assert env.step(np.zeros(13))[3].reached
+            env.obstacle_y[0] = -1.0
+            place_robot(env, 0.0, 0.0)  # in the box's lane, 1 m away
+        hits = 0
+        for _ in range(45):  # contact begins between ~0.45 s and ~0.7 s and lasts
+            _, r_plain, _, s_plain = plain.step(push)
+            _, r_task, _, s_task = task.step(push)
+            assert r_task == r_plain  # the protagonist's reward is untouched
+            hits += bool(s_task.hit_obstacle)
+            out.append(float(s_task.adversary_reward) - float(s_plain.adversary_reward))
+        assert hits >= 2  # contact on several steps, the bonus on the first only
+        return out
+
+    failed = bonuses(reach_first=False)
+    assert sorted(failed)[-1] == pytest.approx(7.0) and sorted(failed)[-2] == 0.0
+    assert failed.index(max(failed)) >= 20  # at the first contact, not before
+    assert bonuses(reach_first=True) == [0.0] * 45
+    with pytest.raises(ValueError, match="collision_bonus=-1.0 must be >= 0"):
+        BestResponseConfig(objective="collision", collision_bonus=-1.0).validate()
 
 
 def test_a_zero_sum_best_response_has_its_own_file_and_old_outcomes_stay_valid(
@@ -128,6 +166,9 @@ def test_a_zero_sum_best_response_has_its_own_file_and_old_outcomes_stay_valid(
     assert best_response.main(args + ["--objective", "zero_sum"]) == 0
     zero_sum = json.loads((run / "best_response_zero_sum.json").read_text())
     assert zero_sum["settings"]["best_response"]["objective"] == "zero_sum"
+    assert best_response.main(args + ["--objective", "collision"]) == 0
+    collision = json.loads((run / "best_response_collision.json").read_text())
+    assert collision["settings"]["best_response"]["collision_bonus"] == 120.0
     assert json.loads((run / "best_response.json").read_text()) == table5  # untouched
     capsys.readouterr()
     assert best_response.main(args) == 0  # the old file counts as Table 5's

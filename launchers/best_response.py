@@ -2,7 +2,7 @@
 
     python launchers/best_response.py --experiment quick [--methods ...] [--episodes 150]
         [--start scratch|benchmark] [--objective table5|zero_sum|collision]
-        [--benchmark-episodes 100] [--jobs 2] [--no-calibration] [--force]
+        [--collision-bonus 120] [--benchmark-episodes 100] [--jobs 2] [--no-calibration] [--force]
 
 For each finished run folder results/runs/<experiment>/<method>/seed-<n>/ (and the calibration
 protagonists), trains an adversary against its kept protagonist on the benchmark room
@@ -40,6 +40,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="the best responder's reward: table5 (the paper's adversary "
                         "reward), zero_sum (minus the protagonist's reward) or collision "
                         "(table5 plus a bonus when the protagonist collides)")
+    parser.add_argument("--collision-bonus", type=float, default=BestResponseConfig.collision_bonus,
+                        help="the collision objective's bonus for a failure by collision")
     parser.add_argument("--benchmark-episodes", type=int, default=100)
     parser.add_argument("--adversary", type=Path, default=BENCHMARK_ADVERSARY)
     parser.add_argument("--locomotion", type=Path, default=PRETRAINED_DIR / "locomotion",
@@ -50,8 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     check_methods(args.methods)
     check_jobs(args.jobs)
-    cfg = BestResponseConfig(episodes=args.episodes, start=args.start,
-                             objective=args.objective)
+    cfg = BestResponseConfig(episodes=args.episodes, start=args.start, objective=args.objective,
+                             collision_bonus=args.collision_bonus)
     cfg.validate()
     benchmark = dataclasses.replace(BenchmarkConfig(), episodes=args.benchmark_episodes)
     benchmark.validate()

@@ -174,3 +174,5 @@ def test_a_zero_sum_best_response_has_its_own_file_and_old_outcomes_stay_valid(
     assert best_response.main(args) == 0  # the old file counts as Table 5's
     assert "best response already evaluated" in capsys.readouterr().out
     assert best_response.main(args + ["--objective", "minimax"]) == 2
+    assert best_response.main(args + ["--objective", "collision", "--collision-bonus", "-1"]) == 2
+    assert "collision_bonus=-1.0 must be >= 0" in capsys.readouterr().err

@@ -46,7 +46,7 @@ from hiqarl.two_agent_core import TwoAgentCore
 class BestResponseConfig:
     """How a best-response adversary is trained."""
 
-    STORED_WITHOUT: ClassVar[dict[str, Any]] = {"objective": "table5", "collision_bonus": 120.0}
+    STORED_WITHOUT: ClassVar[dict[str, str]] = {"objective": "table5"}
 
     episodes: int = 150
     """Training episodes against the frozen protagonist (the benchmark adversary's length)."""
@@ -67,9 +67,11 @@ class BestResponseConfig:
     (minus the protagonist's navigation reward, Table 4) or ``collision`` (Table 5 plus
     ``collision_bonus`` once, when the protagonist first collides before reaching the target);
     docs/evaluation.md."""
-    collision_bonus: float = 120.0
-    """The ``collision`` objective's bonus: a whole training episode's largest Table 5 return
-    (12 s at 10 Hz, at most 1 per navigation step), so that a collision outweighs blocking."""
+    collision_bonus: float = 10.0
+    """The ``collision`` objective's bonus: ten navigation steps of Table 5's largest reward (1
+    per step), so that a collision outweighs a second of blocking while the critic's targets
+    stay on Table 5's scale (a whole episode's, 120, made weaker best responders;
+    docs/evaluation.md)."""
 
     def validate(self) -> None:
         require(self.episodes >= 1, f"episodes={self.episodes} must be >= 1")
@@ -110,7 +112,7 @@ class CollisionNavigation(Go1Navigation):
     step at which the protagonist's episode fails by a collision (its first contact with a box
     or a wall before it has reached the target; the single-environment step)."""
 
-    def __init__(self, cfg, n_envs: int = 1, seed: int = 0, bonus: float = 120.0):
+    def __init__(self, cfg, n_envs: int = 1, seed: int = 0, bonus: float = 10.0):
         super().__init__(cfg, n_envs=n_envs, seed=seed)
         self.bonus = float(bonus)
 

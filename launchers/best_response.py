@@ -2,7 +2,7 @@
 
     python launchers/best_response.py --experiment quick [--methods ...] [--episodes 150]
         [--start scratch|benchmark] [--objective table5|zero_sum|collision]
-        [--collision-bonus 120] [--benchmark-episodes 100] [--jobs 2] [--no-calibration] [--force]
+        [--collision-bonus 10] [--benchmark-episodes 100] [--jobs 2] [--no-calibration] [--force]
 
 For each finished run folder results/runs/<experiment>/<method>/seed-<n>/ (and the calibration
 protagonists), trains an adversary against its kept protagonist on the benchmark room

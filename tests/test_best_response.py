@@ -168,7 +168,7 @@ def test_a_zero_sum_best_response_has_its_own_file_and_old_outcomes_stay_valid(
     assert zero_sum["settings"]["best_response"]["objective"] == "zero_sum"
     assert best_response.main(args + ["--objective", "collision"]) == 0
     collision = json.loads((run / "best_response_collision.json").read_text())
-    assert collision["settings"]["best_response"]["collision_bonus"] == 120.0
+    assert collision["settings"]["best_response"]["collision_bonus"] == 10.0
     assert json.loads((run / "best_response.json").read_text()) == table5  # untouched
     capsys.readouterr()
     assert best_response.main(args) == 0  # the old file counts as Table 5's

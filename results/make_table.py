@@ -116,7 +116,8 @@ def markdown(rows: dict[str, dict], experiment: str, protocol: str = "benchmark"
                   + " |", "|---" * (1 + len(adversaries)) + "|"]
         for m in [m for m in METHOD_ORDER if m in cross]:
             lines.append(f"| {LABELS[m]} | " + " | ".join(
-                f"{cross[m][a]['mean']:.2f} ({cross[m][a]['seeds']} seeds)" if a in cross[m]
+                f"{cross[m][a]['mean']:.2f} ({cross[m][a]['seeds']} "
+                f"seed{'s' if cross[m][a]['seeds'] != 1 else ''})" if a in cross[m]
                 else "-" for a in adversaries) + " |")
     lines += ["", "Episode outcomes, pooled over seeds (fraction of episodes)", "",
               "| Algorithm | " + " | ".join(OUTCOMES) + " |", "|---" * (1 + len(OUTCOMES)) + "|"]

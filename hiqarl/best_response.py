@@ -31,6 +31,7 @@ from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_adversary, build_protagonist
 from agents.sac_config import SACConfig
 from environments.navigation import Go1Navigation
+from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
 from foundation.config import require, to_dict
@@ -112,7 +113,8 @@ class CollisionNavigation(Go1Navigation):
     step at which the protagonist's episode fails by a collision (its first contact with a box
     or a wall before it has reached the target; the single-environment step)."""
 
-    def __init__(self, cfg, n_envs: int = 1, seed: int = 0, bonus: float = 10.0):
+    def __init__(self, cfg: NavigationEnvConfig, n_envs: int = 1, seed: int = 0,
+                 bonus: float = 10.0):
         super().__init__(cfg, n_envs=n_envs, seed=seed)
         self.bonus = float(bonus)
 
@@ -124,7 +126,7 @@ class CollisionNavigation(Go1Navigation):
             step, adversary_reward=np.float64(step.adversary_reward + self.bonus * failed))
 
 
-def _task(cfg: BestResponseConfig, env_cfg) -> Go1Navigation:
+def _task(cfg: BestResponseConfig, env_cfg: NavigationEnvConfig) -> Go1Navigation:
     """The training task of ``cfg.objective``."""
     if cfg.objective == "collision":
         return CollisionNavigation(env_cfg, n_envs=1, seed=cfg.seed, bonus=cfg.collision_bonus)

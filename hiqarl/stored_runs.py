@@ -90,7 +90,8 @@ def calibration_results(group: Path, runs: dict[str, list[Path]] | None = None,
     for run in [r for method_runs in (runs or {}).values() for r in method_runs]:
         if (run / file).exists():
             stored = complete(json.loads((run / file).read_text()).get("settings"))
-            if stored is not None:
+            if stored is not None:  # the calibration's gait, where a run's settings name it
+                stored = {k: v for k, v in stored.items() if k != "locomotion_policy"}
                 settings.add(json.dumps(stored, sort_keys=True))
     out = {}
     for name in CALIBRATION_LABELS:

@@ -409,6 +409,16 @@ def test_calibration_of_other_benchmark_settings_is_left_out(tmp_path, capsys):
     table = (tmp_path / "out" / "table.md").read_text()
     assert "Straight walker (scripted)" in table and "Swerver" not in table
     assert "leaving out the calibration protagonist swerve" in capsys.readouterr().err
+    # a best response stores the calibration's gait with the runs' settings too: not a difference
+    for folder in [*(group / "hiqarl").glob("seed-*"), group / "calibration" / "straight"]:
+        (folder / "best_response_collision.json").write_text(json.dumps(
+            {"settings": {"episodes": 10, "locomotion_policy": "p"}, "success_rate": 0.3,
+             "episodes": episodes(0.3)}))
+    assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
+                 "--output-dir", str(tmp_path / "out")]) == 0
+    assert "| Straight walker (scripted) | - | 0.30 (10 episodes)" in (
+        tmp_path / "out" / "table-best-response-collision.md").read_text()
+    assert "leaving out the calibration protagonist straight" not in capsys.readouterr().err
 
 
 def test_success_by_protocol_figure(tmp_path):

@@ -113,8 +113,8 @@ class CollisionNavigation(Go1Navigation):
     step at which the protagonist's episode fails by a collision (its first contact with a box
     or a wall before it has reached the target; the single-environment step)."""
 
-    def __init__(self, cfg: NavigationEnvConfig, n_envs: int = 1, seed: int = 0,
-                 bonus: float = 10.0):
+    def __init__(self, cfg: NavigationEnvConfig, bonus: float, n_envs: int = 1,
+                 seed: int = 0):
         super().__init__(cfg, n_envs=n_envs, seed=seed)
         self.bonus = float(bonus)
 

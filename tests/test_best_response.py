@@ -122,8 +122,8 @@ def test_the_collision_task_pays_its_bonus_once_when_the_episode_fails_by_a_coll
     push = np.concatenate([np.zeros(12), [1.0]])  # the box slides towards +y at 1 m/s
 
     def bonuses(reach_first: bool) -> list[float]:
-        plain, task = Go1Navigation(cfg, n_envs=1, seed=0), CollisionNavigation(cfg, seed=0,
-                                                                                bonus=7.0)
+        plain, task = Go1Navigation(cfg, n_envs=1, seed=0), CollisionNavigation(cfg, bonus=7.0,
+                                                                                seed=0)
         out = []
         for env in (plain, task):
             env.reset()

@@ -15,7 +15,7 @@ from mushroom_rl.core import Agent
 
 from agents.command_rate import CommandRateLimiter
 from agents.decimated import DecimatedAgent
-from agents.locomotion_policy import LocomotionPolicy
+from agents.locomotion_policy import LocomotionPolicy, PolicyReference
 from environments.locomotion import obs_slice as loco_obs_slice
 from environments.locomotion_config import CommandRange
 
@@ -46,8 +46,22 @@ class HierarchicalNavigationAgent(DecimatedAgent):
         if command_rate_limit is not None:  # (vx, vy m/s^2, wz rad/s^2)
             self._limiter = CommandRateLimiter(command_rate_limit,
                                                locomotion.env_config.sim.control_dt)
-        self._add_save_attr(locomotion="mushroom", loco_slice="pickle", commands="pickle",
-                            command="numpy", _command_slot="pickle", _limiter="pickle")
+        # a gait loaded from a folder is saved as a reference to it (path and content hash,
+        # checked on load): a kept protagonist holds only its own networks
+        self.locomotion_reference = locomotion.reference
+        self._add_save_attr(locomotion="mushroom" if locomotion.reference is None else "none",
+                            locomotion_reference="pickle", loco_slice="pickle",
+                            commands="pickle", command="numpy", _command_slot="pickle",
+                            _limiter="pickle")
+
+    locomotion_reference: PolicyReference | None = None
+    """The gait's folder and hash (None: a copy of the gait is saved with the agent, as for a
+    policy built in memory and in agents saved before references)."""
+
+    def _post_load(self) -> None:
+        super()._post_load()
+        if self.locomotion is None and self.locomotion_reference is not None:
+            self.locomotion = self.locomotion_reference.load()
 
     _limiter: CommandRateLimiter | None = None
     """The command rate limiter; None: commands pass unchanged (as in agents saved before it)."""

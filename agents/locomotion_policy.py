@@ -6,6 +6,8 @@ command range, checked at deployment) and ``train_log.csv``.
 """
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 import shutil
 from pathlib import Path
@@ -20,7 +22,7 @@ from environments.locomotion_config import CommandRange, LocomotionEnvConfig
 from foundation.atomic_io import atomic_write, atomic_write_json
 from foundation.checkpoint import CheckpointError, agent_from_bytes, agent_to_bytes
 from foundation.config import ConfigError, from_dict, to_dict
-from foundation.paths import PRETRAINED_DIR, require_clone
+from foundation.paths import PRETRAINED_DIR, repo_path, require_clone, shown_path
 
 POLICY_FILE = "policy.msh"
 CONFIG_FILE = "env_config.json"
@@ -75,6 +77,45 @@ class _MeanPolicy(Policy):
         pass
 
 
+@dataclasses.dataclass(frozen=True)
+class PolicyReference:
+    """Where a loaded policy folder is, and a hash of its content: what an agent that drives
+    the gait stores in place of a copy of it (:class:`agents.hierarchical.HierarchicalNavigationAgent`)."""
+
+    path: str
+    """The folder, relative to the repository when inside it (else absolute)."""
+    sha256: str
+    """SHA-256 of the folder's ``policy.msh`` and ``env_config.json`` (:func:`folder_hash`)."""
+
+    @classmethod
+    def of(cls, directory: str | Path) -> "PolicyReference":
+        return cls(shown_path(directory), folder_hash(directory))
+
+    def load(self) -> "LocomotionPolicy":
+        """The policy the reference names; a missing folder, or one whose content has changed
+        since the agent was saved, raises :class:`CheckpointError`."""
+        directory = repo_path(self.path)
+        if not (directory / POLICY_FILE).is_file():
+            raise CheckpointError(f"the agent drives the locomotion policy {self.path}, which "
+                                  f"holds no {POLICY_FILE}")
+        found = folder_hash(directory)
+        if found != self.sha256:
+            raise CheckpointError(f"the locomotion policy {self.path} has changed since the agent "
+                                  f"was saved (sha256 {found[:12]}, saved with {self.sha256[:12]})")
+        return LocomotionPolicy.load(directory)
+
+
+def folder_hash(directory: str | Path) -> str:
+    """SHA-256 over a policy folder's ``policy.msh`` and ``env_config.json``, each file's name
+    and length first (so no two folders hash alike by moving bytes between files)."""
+    digest = hashlib.sha256()
+    for name in (POLICY_FILE, CONFIG_FILE):
+        blob = (Path(directory) / name).read_bytes()
+        digest.update(f"{name}:{len(blob)}:".encode())
+        digest.update(blob)
+    return digest.hexdigest()
+
+
 class LocomotionPolicy(Agent):
     """Deterministic, frozen PPO locomotion policy as a MushroomRL ``Agent`` (``fit`` refuses).
 
@@ -83,10 +124,13 @@ class LocomotionPolicy(Agent):
     calls it.
     """
 
+    reference: PolicyReference | None = None
+    """The folder it was loaded from (:meth:`load`); None for a policy built in memory."""
+
     def __init__(self, ppo_agent: Agent, env_config: LocomotionEnvConfig):
         super().__init__(ppo_agent.mdp_info, _MeanPolicy(ppo_agent.policy))
         self.env_config = env_config
-        self._add_save_attr(env_config="pickle")
+        self._add_save_attr(env_config="pickle", reference="pickle")
         for pre in ppo_agent.preprocessors:
             if hasattr(pre, "learning"):
                 pre.learning = False
@@ -104,7 +148,9 @@ class LocomotionPolicy(Agent):
     @classmethod
     def load(cls, directory: str | Path) -> "LocomotionPolicy":
         """Load a policy folder; a missing or damaged file raises :class:`CheckpointError`."""
-        return cls(*load_trained_agent(directory))
+        policy = cls(*load_trained_agent(directory))
+        policy.reference = PolicyReference.of(directory)
+        return policy
 
     def check_compatible(self, sim: Go1SimConfig, commands: CommandRange | None = None) -> None:
         """Refuse deployment with other simulation options or a wider command range."""

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import types
 import typing
 from typing import Any, Mapping, TypeVar
 
@@ -24,6 +25,15 @@ def _field_types(cls: type) -> dict[str, Any]:
 def _coerce(value: Any, typ: Any, key: str) -> Any:
     """Convert ``value`` (a string from the command line, or a JSON value) to ``typ``."""
     origin = typing.get_origin(typ)
+    if origin in (typing.Union, types.UnionType):  # Optional[X]: None, or an X
+        options = [a for a in typing.get_args(typ) if a is not type(None)]
+        if value is None or (isinstance(value, str) and value.strip().lower() in ("none", "null")):
+            if len(options) < len(typing.get_args(typ)):
+                return None
+            raise ConfigError(f"{key}={value!r} must not be empty")
+        if len(options) == 1:
+            return _coerce(value, options[0], key)
+        return value
     if dataclasses.is_dataclass(typ):
         if isinstance(value, Mapping):
             return from_dict(typ, value, prefix=key + ".")

@@ -54,22 +54,24 @@ class ScheduleConfig:
 
 def xi_between_success_and_failure(env: NavigationEnvConfig, reach_s: float = 9.0,
                                    speed: float = 0.8) -> float:
-    """The SPDL threshold xi on the protagonist's discounted return J (eq. 2), midway between an
-    episode that succeeds and one that fails, from Table 4's terms as ``env`` pays them.
+    """The SPDL threshold xi on the protagonist's discounted return J (eq. 2): the midpoint of
+    two idealised episodes' returns, from Table 4's terms as ``env`` pays them. A reference
+    number, not a model of the logged returns (the paper gives no value: docs/deviations.md).
 
-    Walking to the target at ``speed`` m/s, facing it, earns ``moving_to_target * speed +
-    heading`` per navigation step (1.3 with the defaults); standing at the target ``reach_target
-    + heading`` (10.5). With gamma per navigation step and H navigation steps per episode:
+    The succeeding episode walks at ``speed`` m/s (0.8: the top forward command), facing the
+    target, for ``reach_s`` seconds, then stands at the target; the failing one walks the same
+    way all episode without reaching it. Neither collides or stalls, and 9 s at 0.8 m/s is
+    longer than the 6-m room needs, so both are optimistic. Per navigation step walking pays
+    ``moving_to_target * speed + heading``, standing at the target ``reach_target + heading``;
+    with gamma per navigation step and H navigation steps per episode:
 
-        J_success = sum_{t < T} gamma^t 1.3 + sum_{T <= t < H} gamma^t 10.5   (reached at T),
-        J_failure = sum_{t < H} gamma^t 1.3   (walking all episode, never reaching it),
+        J_success = sum_{t < T} gamma^t walking + sum_{T <= t < H} gamma^t at_target,
+        J_failure = sum_{t < H} gamma^t walking,     xi = (J_success + J_failure) / 2.
 
-    and xi = (J_success + J_failure) / 2. For 20-s episodes and T = 9 s (a 6-m room at ~0.7
-    m/s): J_success = 361, J_failure = 113, xi = 237; the paper-scale logs give mean J of about
-    100 + 320 x (success rate), so the curriculum advances while about half of the episodes or
-    more succeed against the current adversary, and stops when the protagonist fails against it
-    (the paper gives no value: docs/deviations.md; the older default xi = 150 lay at the failing
-    episodes' level and never bound)."""
+    Computed for each run's own environment (:meth:`AdversarialTrainConfig.resolved`): the
+    episode length, decimation, gamma and reward scales of the run. Where this xi lies in
+    terms of online success (the logs' J against success rate) is in
+    docs/adversarial_training.md."""
     gamma, k = env.gamma, env.decimation
     horizon = env.horizon // k
     reach = int(round(reach_s * env.nav_hz))
@@ -96,8 +98,9 @@ class AdversarialTrainConfig:
     """The navigation SAC (Table 2)."""
     adversary: SACConfig = TRAINING_SAC
     """The adversary SAC (Table 2)."""
-    spdl: SPDLConfig = SPDLConfig(xi=xi_between_success_and_failure(NavigationEnvConfig()))
-    """The temperature curriculum (Hi-QARL only)."""
+    spdl: SPDLConfig = SPDLConfig()
+    """The temperature curriculum (Hi-QARL only); ``spdl.xi`` unset (None) takes
+    :func:`xi_between_success_and_failure` of ``env`` when the run starts (:meth:`resolved`)."""
     schedule: ScheduleConfig = ScheduleConfig()
     """Who learns when."""
     iterations: int = 200
@@ -123,6 +126,15 @@ class AdversarialTrainConfig:
     def locomotion_path(self) -> Path:
         return repo_path(self.locomotion_policy)
 
+    def resolved(self) -> "AdversarialTrainConfig":
+        """This config with every derived value filled in, as a run folder stores it: an unset
+        ``spdl.xi`` becomes the threshold rule's value for this run's ``env``, so that an
+        override of the episode length or the reward scales moves xi with it."""
+        if self.spdl.xi is not None:
+            return self
+        xi = xi_between_success_and_failure(self.env)
+        return dataclasses.replace(self, spdl=dataclasses.replace(self.spdl, xi=xi))
+
 
 def _small_sac(**kw) -> SACConfig:
     return dataclasses.replace(TRAINING_SAC, initial_replay_size=256, warmup_transitions=500,
@@ -136,7 +148,7 @@ PRESETS: dict[str, AdversarialTrainConfig] = {
     # of learning, not the paper's numbers.
     "quick": AdversarialTrainConfig(
         iterations=30, env=_QUICK_ENV, protagonist=_small_sac(), adversary=_small_sac(),
-        spdl=SPDLConfig(xi=xi_between_success_and_failure(_QUICK_ENV), buffer_size=10)),
+        spdl=SPDLConfig(buffer_size=10)),
     # The paper's settings as far as it gives them (Table 2 SAC; QARL's 200 iterations).
     "paper": AdversarialTrainConfig(),
 }
@@ -164,6 +176,7 @@ class AdversarialTrainer:
     """Owns one run folder ``results/runs/<experiment>/<method>/seed-<n>/``."""
 
     def __init__(self, cfg: AdversarialTrainConfig, run_dir: str | Path):
+        cfg = cfg.resolved()
         cfg.validate()
         self.cfg = cfg
         self.spec = METHODS[cfg.method]

@@ -29,7 +29,7 @@ from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
 from foundation.config import from_dict, require, to_dict
-from foundation.errors import CheckpointError, StoredRunsError
+from foundation.errors import CheckpointError, ConfigError, StoredRunsError
 from foundation.paths import PRETRAINED_DIR, require_clone, shown_path
 from hiqarl.stored_runs import CALIBRATION_DIR, comparable_settings, read_benchmark
 from hiqarl.two_agent_core import TwoAgentCore
@@ -108,14 +108,67 @@ on it); ``validation-still`` plays them with the box never moving."""
 OBSERVED_ENV_FIELDS = ("position_frame", "observe_walls", "history", "nav_hz")
 """What a protagonist observes of its environment beyond the room: it is evaluated with its
 training run's values of these."""
+GAME_ENV_FIELDS = ("obstacle_speed",)
+"""What changes the game the moving box plays, beyond the room and the rules: a protagonist
+is evaluated at its training run's values of these, against an adversary trained at the same
+(:func:`check_same_game`). The room, the static boxes, the episode length and the success rule
+are the protocol's own."""
 
 
-def as_observed_by(env: NavigationEnvConfig, run: Path) -> NavigationEnvConfig:
+def stored_env(folder: Path) -> NavigationEnvConfig:
+    """The navigation environment a run folder (or an exported adversary's folder) was trained
+    in, from its ``config.json``."""
+    return from_dict(NavigationEnvConfig,
+                     json.loads((Path(folder) / "config.json").read_text()).get("env", {}))
+
+
+def as_played_by(env: NavigationEnvConfig, run: Path) -> NavigationEnvConfig:
     """``env`` with the training run's observation settings (:data:`OBSERVED_ENV_FIELDS`), so
-    that the protagonist reads the evaluation room as it read its training room."""
-    trained = from_dict(NavigationEnvConfig,
-                        json.loads((run / "config.json").read_text()).get("env", {}))
-    return dataclasses.replace(env, **{k: getattr(trained, k) for k in OBSERVED_ENV_FIELDS})
+    that the protagonist reads the evaluation room as it read its training room, and its game
+    settings (:data:`GAME_ENV_FIELDS`: the obstacle's speed), so that it meets the box it
+    trained against."""
+    trained = stored_env(run)
+    return dataclasses.replace(env, **{k: getattr(trained, k)
+                                       for k in OBSERVED_ENV_FIELDS + GAME_ENV_FIELDS})
+
+
+def game_of(env: NavigationEnvConfig) -> dict[str, Any]:
+    """The game settings (:data:`GAME_ENV_FIELDS`) of ``env``."""
+    return {k: getattr(env, k) for k in GAME_ENV_FIELDS}
+
+
+def group_game(group: Path, methods: list[str]) -> dict[str, Any] | None:
+    """The game settings (:data:`GAME_ENV_FIELDS`) that the finished runs of
+    ``group/<method>/seed-*`` share; None when it holds none; ConfigError when they differ
+    (one experiment is one game)."""
+    games = {}
+    for method in methods:
+        for run in sorted((Path(group) / method).glob("seed-*")):
+            if (run / "done.json").exists():
+                games[str(run)] = game_of(stored_env(run))
+    distinct = {json.dumps(g, sort_keys=True) for g in games.values()}
+    if len(distinct) > 1:
+        raise ConfigError(f"{group} mixes runs of different games ({sorted(distinct)}): "
+                          "evaluate one game per experiment")
+    return next(iter(games.values()), None)
+
+
+def check_same_game(adversary_folder: Path, env: NavigationEnvConfig, who: str) -> None:
+    """Refuse, in one line, to play ``who`` in ``env`` against the adversary saved in
+    ``adversary_folder`` when it was trained with other game settings (another obstacle
+    speed): its policy would steer a box it never learnt to move. A folder without the
+    ``config.json`` its training wrote is refused too (its game is unknown)."""
+    if not (Path(adversary_folder) / "config.json").is_file():
+        raise ConfigError(f"the adversary {shown_path(adversary_folder)} holds no config.json: "
+                          "the game it was trained in (its obstacle speed) is unknown")
+    trained = game_of(stored_env(adversary_folder))
+    if trained != game_of(env):
+        wanted = ", ".join(f"{k}={v}" for k, v in game_of(env).items())
+        raise ConfigError(
+            f"{who} plays {wanted}, but the adversary {shown_path(adversary_folder)} was trained "
+            f"with {', '.join(f'{k}={v}' for k, v in trained.items())}: pass --adversary with "
+            f"one trained at {wanted} (hiqarl train-benchmark-adversary "
+            f"--obstacle-speed {env.obstacle_speed} --output DIR)")
 
 
 def evaluate_protagonist(protagonist: Agent, adversary: Agent | None,
@@ -194,14 +247,16 @@ def evaluate_run(run: Path, method: str, cfg: BenchmarkConfig, adversary_path: P
     """Play the protocol's episodes with the run's protagonist, in the run's observation
     settings; write them to the run's ``file`` atomically."""
     protagonist = load_saved_agent(run, "protagonist")
-    observed = as_observed_by(cfg.env, run)
+    observed = as_played_by(cfg.env, run)
+    if not cfg.still_obstacle:
+        check_same_game(adversary_path, observed, str(run))
     episodes = evaluate_protagonist(protagonist, protocol_adversary(cfg, adversary_path),
                                     dataclasses.replace(cfg, env=observed))
     rate = success_rate(episodes)
     atomic_write_json(run / file, {
         "settings": settings, "method": method, "run": run.name, "success_rate": rate,
         "observation": {k: getattr(observed, k) for k in OBSERVED_ENV_FIELDS},
-        "episodes": episodes})
+        "game": game_of(observed), "episodes": episodes})
     return f"{run}: success rate {rate:.3f} over {len(episodes)} episodes"
 
 
@@ -212,6 +267,10 @@ def evaluate_calibration(group: Path, cfg: BenchmarkConfig, adversary_path: Path
     ``locomotion_path``'s gait, as the experiment's runs are played (same settings), into
     ``group/calibration/<name>/<file>``; yields one line per protagonist. Already evaluated
     with these settings: skipped."""
+    if not cfg.still_obstacle:  # the walkers meet the box at the speed the adversary learnt
+        check_same_game(adversary_path, cfg.env, "the calibration walkers")  # it is known
+        cfg = dataclasses.replace(cfg, env=dataclasses.replace(
+            cfg.env, **game_of(stored_env(adversary_path))))
     settings = {**benchmark_settings(cfg, adversary_path),
                 "locomotion_policy": shown_path(locomotion_path)}
     for name, policy in CALIBRATION.items():
@@ -251,6 +310,8 @@ def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,
                     (read_benchmark(run, file) or {}).get("settings"), BenchmarkConfig) == settings:
                 yield f"{run}: already evaluated"
             else:
+                if not cfg.still_obstacle:  # every run checked before any is played
+                    check_same_game(adversary_path, as_played_by(cfg.env, run), str(run))
                 todo.append((run, method))
     if jobs > 1 and len(todo) > 1:
         with ProcessPoolExecutor(max_workers=jobs,

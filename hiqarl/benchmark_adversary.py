@@ -27,7 +27,8 @@ from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write, atomic_write_json
 from foundation.checkpoint import load_saved_agent, save_agent
 from foundation.config import require, to_dict
-from hiqarl.benchmark import BENCHMARK_ENV, CALIBRATION, BenchmarkConfig, as_observed_by
+from hiqarl.benchmark import (BENCHMARK_ENV, CALIBRATION, BenchmarkConfig, as_played_by,
+                              stored_env)
 from hiqarl.two_agent_core import TwoAgentCore
 
 
@@ -48,6 +49,9 @@ class BenchmarkAdversaryConfig:
     by name (``straight``, ``swerve``) and run folders whose kept protagonist joins (runs of
     seeds set aside for this, which no reported table holds). The default is the shipped
     adversary's: the straight walker alone."""
+    obstacle_speed: float = NavigationEnvConfig.obstacle_speed
+    """The box's lateral speed (m/s, ``env.obstacle_speed``): an adversary plays only runs of
+    its own speed (:func:`hiqarl.benchmark.check_same_game`); pool runs must share it."""
 
     def validate(self) -> None:
         require(self.episodes >= 1, f"episodes={self.episodes} must be >= 1")
@@ -59,12 +63,19 @@ class BenchmarkAdversaryConfig:
         require(self.seed >= 0, f"seed={self.seed} must be a non-negative integer")
         require(self.episode_s > 0, f"episode_s={self.episode_s} must be > 0")
         require(self.fit_every >= 1, f"fit_every={self.fit_every} must be >= 1")
+        require(self.obstacle_speed >= 0,
+                f"obstacle_speed={self.obstacle_speed} must be a speed >= 0 (m/s)")
+        for member in self.pool:
+            if member not in CALIBRATION:
+                speed = stored_env(Path(member)).obstacle_speed
+                require(speed == self.obstacle_speed, f"pool member {member} was trained at "
+                        f"obstacle_speed={speed}, not the adversary's {self.obstacle_speed}")
 
 
 def training_env(episode_s: float, base: NavigationEnvConfig = BENCHMARK_ENV
                  ) -> NavigationEnvConfig:
     """The benchmark room (``base``: as a protagonist observes it, see
-    :func:`hiqarl.benchmark.as_observed_by`) as an adversary trains in it: episodes of
+    :func:`hiqarl.benchmark.as_played_by`) as an adversary trains in it: episodes of
     ``episode_s`` seconds that go on after a collision or the target (it keeps learning)."""
     return dataclasses.replace(base, terminate_on_collision=False,
                                terminate_on_reach=False, episode_s=episode_s)
@@ -110,10 +121,11 @@ def train_benchmark_adversary(cfg: BenchmarkAdversaryConfig, locomotion: Locomot
     torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
-    env_cfg = training_env(cfg.episode_s)
+    env_cfg = training_env(cfg.episode_s, dataclasses.replace(
+        BENCHMARK_ENV, obstacle_speed=cfg.obstacle_speed))
     # each member in its own room, as it observes it (its run's position frame); member i's
     # episodes are drawn from seed + i
-    envs = [Go1Navigation(env_cfg if m in CALIBRATION else as_observed_by(env_cfg, Path(m)),
+    envs = [Go1Navigation(env_cfg if m in CALIBRATION else as_played_by(env_cfg, Path(m)),
                           n_envs=1, seed=cfg.seed + i) for i, m in enumerate(cfg.pool)]
     sac = dataclasses.replace(SACConfig(), initial_replay_size=256, warmup_transitions=500)
     protagonists = [pool_protagonist(m, env, locomotion) for m, env in zip(cfg.pool, envs)]

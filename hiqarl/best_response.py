@@ -36,8 +36,9 @@ from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
 from foundation.config import require, to_dict
 from foundation.paths import repo_path, shown_path
-from hiqarl.benchmark import (CALIBRATION, BenchmarkConfig, as_observed_by, benchmark_settings,
-                              evaluate_protagonist, load_adversary, success_rate)
+from hiqarl.benchmark import (CALIBRATION, BenchmarkConfig, as_played_by, benchmark_settings,
+                              check_same_game, evaluate_protagonist, group_game, load_adversary,
+                              success_rate)
 from hiqarl.stored_runs import CALIBRATION_DIR, comparable_settings
 from hiqarl.benchmark_adversary import plateau_episode, train_adversary_against, training_env
 from hiqarl.two_agent_core import TwoAgentCore
@@ -146,6 +147,7 @@ def train_best_response(protagonist: Agent, cfg: BestResponseConfig,
     np.random.seed(cfg.seed)
     env = _task(cfg, training_env(cfg.episode_s, benchmark.env))
     if cfg.start == "benchmark":
+        check_same_game(adversary_path, benchmark.env, "the best response")
         adversary = _with_learner(load_adversary(adversary_path), env, cfg.sac)
     else:
         adversary = build_adversary(env, "temperature_sac", cfg.sac)
@@ -195,7 +197,7 @@ def _best_response_task(folder: Path, protagonist_source: str, cfg: BestResponse
         protagonist = build_protagonist(env, locomotion, CALIBRATION[name])
     else:  # trained and played in the room as the run's protagonist observes it
         protagonist = load_saved_agent(folder, "protagonist")
-        benchmark = dataclasses.replace(benchmark, env=as_observed_by(benchmark.env, folder))
+        benchmark = dataclasses.replace(benchmark, env=as_played_by(benchmark.env, folder))
     out = best_response_outcome(protagonist, cfg, benchmark, adversary_path)
     atomic_write_json(folder / RESULT_FILES[cfg.objective],
                       {"settings": settings, "protagonist": protagonist_source, **out})
@@ -215,6 +217,11 @@ def evaluate_best_responses(group: Path, methods: list[str], cfg: BestResponseCo
     """The best response of every finished run of ``group/<method>/seed-*`` (and of the
     calibration protagonists), ``jobs`` at a time in separate processes; outcomes already
     stored with these settings are kept. Yields one line per protagonist."""
+    game = group_game(group, methods)
+    if game is not None:  # the calibration walkers meet the box at the runs' speed
+        benchmark = dataclasses.replace(benchmark, env=dataclasses.replace(benchmark.env, **game))
+    if cfg.start == "benchmark":  # refused before any training
+        check_same_game(adversary_path, benchmark.env, str(group))
     settings = {"best_response": to_dict(cfg), **benchmark_settings(benchmark, adversary_path),
                 "locomotion_policy": shown_path(locomotion_path)}
     todo = []

@@ -27,7 +27,7 @@ from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
 from foundation.config import require, to_dict
 from foundation.errors import StoredRunsError
-from hiqarl.benchmark import success_rate
+from hiqarl.benchmark import as_played_by, check_same_game, success_rate
 from hiqarl.methods import METHODS
 from hiqarl.stored_runs import comparable_settings
 from hiqarl.two_agent_core import TwoAgentCore
@@ -78,12 +78,15 @@ def pairs(runs: dict[str, list[Path]]) -> list[tuple[str, Path, str, Path]]:
 
 
 def play_pair(protagonist_run: Path, adversary_run: Path, cfg: CrossPlayConfig) -> float:
-    """The success rate of one run's protagonist against another run's kept adversary."""
+    """The success rate of one run's protagonist against another run's kept adversary, in
+    the training room as the protagonist's run observes and plays it (its observation and
+    game settings: :func:`hiqarl.benchmark.as_played_by`)."""
     torch.set_num_threads(1)
+    env_cfg = as_played_by(cfg.env, protagonist_run)
     protagonist = load_saved_agent(protagonist_run, "protagonist")
     adversary = load_saved_agent(adversary_run, "adversary")
     protagonist.deterministic = adversary.deterministic = True
-    env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
+    env = Go1Navigation(env_cfg, n_envs=1, seed=cfg.seed)
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     core = TwoAgentCore(protagonist, adversary, env)
@@ -104,6 +107,8 @@ def cross_play(group: Path, runs: dict[str, list[Path]], cfg: CrossPlayConfig,
     if not todo:
         raise StoredRunsError(f"{group}: cross-play needs finished runs of a method whose "
                               "adversary learns (rarl, hiqarl), two seeds or more")
+    for _, p_run, _, a_run in todo:  # every pair checked before any is played
+        check_same_game(a_run, as_played_by(cfg.env, p_run), str(p_run))
     settings = to_dict(cfg)
     key = [[str(p.relative_to(group)), str(a.relative_to(group))] for _, p, _, a in todo]
     stored = group / RESULT_FILE

@@ -7,9 +7,11 @@ The paper's equation 2,
 with p_w = Gamma(shape k, rate b) over alpha > 0, target mu = Gamma(1, 1e3) read as shape 1 and
 rate 1000 (mean 1e-3, nearly rational; the paper gives no parametrisation: docs/deviations.md),
 solved as self-paced RL solves it: the expectation is importance-sampled from buffered (alpha_i, J_i) pairs drawn from the
-current distribution, the parameters are optimised in log space with scipy's ``trust-constr`` and
-analytic gradients, and a failed solve is accepted only if it is feasible and improves the
-objective (scalars compared; the QARL code compared a (value, gradient) tuple).
+current distribution. The parameters are searched in log space whitened by the Gamma's Fisher
+information, where the trust region is close to a disc: a dense grid over it, then scipy's SLSQP
+with analytic gradients from its best feasible points; a failed solve is accepted only if it is
+feasible and improves the objective (scalars compared; the QARL code compared a (value,
+gradient) tuple).
 """
 from __future__ import annotations
 
@@ -39,8 +41,10 @@ class SPDLConfig:
     """Target rate 1000 (mean 1e-3)."""
     eps: float = 0.5
     """Trust region: KL(p_new || p_old) <= eps per update (QARL's 0.5)."""
-    xi: float = 0.0
-    """Performance threshold on the protagonist's expected discounted return."""
+    xi: float | None = None
+    """Performance threshold on the protagonist's expected discounted return. None: unset, to be
+    set from the run's environment before the curriculum starts
+    (:meth:`hiqarl.adversarial_training.AdversarialTrainConfig.resolved`)."""
     learn_rate: bool = True
     """Optimise the rate as well as the shape (the paper's w = <k, theta>); QARL fixes it."""
     buffer_size: int = 30
@@ -54,15 +58,20 @@ class SPDLConfig:
             value = getattr(self, name)
             require(np.isfinite(value) and value > 0, f"{name}={value} must be a positive number")
         require(np.isfinite(self.eps) and self.eps > 0, f"eps={self.eps} must be > 0")
-        require(isinstance(self.xi, (int, float)) and np.isfinite(self.xi),
+        require(self.xi is None or (isinstance(self.xi, (int, float)) and np.isfinite(self.xi)),
                 f"xi={self.xi!r} must be a finite number")
         require(self.buffer_size >= 2, f"buffer_size={self.buffer_size} must be >= 2")
 
 
 N_STARTS = 4
-"""Starting points of each solve of eq. 2: the old parameters and the best feasible grid points."""
-GRID_POINTS = 41
-"""Grid points per parameter over the trust region, from which the starting points are chosen."""
+"""Starting points of each solve of eq. 2: the best feasible grid points, apart from each other."""
+START_SEPARATION = 0.25
+"""Least distance between two starting points, as a fraction of the whitened trust region's
+radius sqrt(2 eps)."""
+GRID_ANGLES = 128
+"""Directions of the polar grid over the whitened trust region (two for the shape alone)."""
+GRID_RADII = 32
+"""Radii per direction of that grid (four times as many on the shape's line)."""
 
 
 # ---------------------------------------------------------------------- Gamma algebra
@@ -77,8 +86,13 @@ def gamma_logpdf(alpha: np.ndarray, shape: float, rate: float) -> np.ndarray:
 
 def gamma_kl(a1: float, b1: float, a2: float, b2: float) -> float:
     """KL(Gamma(a1, b1) || Gamma(a2, b2)), shape/rate."""
-    return float(a2 * np.log(b1 / b2) + special.gammaln(a2) - special.gammaln(a1)
-                 + (a1 - a2) * special.digamma(a1) + (b2 - b1) * a1 / b1)
+    return float(_gamma_kl(a1, b1, a2, b2))
+
+
+def _gamma_kl(a1, b1, a2, b2):
+    """``gamma_kl`` elementwise over arrays (the update's grid)."""
+    return (a2 * np.log(b1 / b2) + special.gammaln(a2) - special.gammaln(a1)
+            + (a1 - a2) * special.digamma(a1) + (b2 - b1) * a1 / b1)
 
 
 def gamma_kl_grad(a1: float, b1: float, a2: float, b2: float) -> np.ndarray:
@@ -129,8 +143,22 @@ class GammaCurriculum:
 
     # ------------------------------------------------------------------ the update (eq. 2)
     def update(self) -> dict[str, Any]:
-        """Solve eq. 2 on the buffered pairs, clear the buffer; returns what happened."""
+        """Solve eq. 2 on the buffered pairs, clear the buffer; returns what happened.
+
+        The search runs in log-parameters x = (log shape, log rate) whitened by the Gamma's Fisher
+        information F at the old parameters, x = x_old + A z with A^T F A = I, where
+        KL(p_x || p_old) ~= |z|^2 / 2: there the trust region is close to a disc of radius
+        sqrt(2 eps), whereas in x it is a thin ellipse along the diagonal (the mean shape / rate
+        barely moves while the shape may change several-fold), which a square grid samples with a
+        few points across and a local solver crosses in many short steps. A polar grid over the
+        disc (``_trust_region_grid``) is evaluated all at once; the best feasible points, apart
+        from each other so that separate basins each get one, start SLSQP; the best feasible
+        point among the grid and the polished answers is kept, so an update is never worse than
+        the grid and never leaves the feasible set."""
         cfg = self.cfg
+        if cfg.xi is None:
+            raise ValueError("the curriculum's threshold xi is unset: give spdl.xi, or resolve "
+                             "the run's config (AdversarialTrainConfig.resolved)")
         alphas, returns = np.array(self.alphas), np.array(self.returns)
         self.alphas, self.returns = [], []
         old = (self.shape, self.rate)
@@ -145,85 +173,107 @@ class GammaCurriculum:
                          "trust_active": False, "starts": 0})
             return self._finish(info)
 
-        def unpack(x: np.ndarray) -> tuple[float, float]:
-            return float(np.exp(x[0])), float(np.exp(x[1])) if cfg.learn_rate else old[1]
+        x_old = np.log(np.array(old))
+        whiten = _fisher_whitening(old[0], cfg.learn_rate)  # x = x_old + whiten @ z
+        target = (cfg.target_shape, cfg.target_rate)
+        minimise_kl = self.threshold_reached  # else before_threshold == "maximize_performance"
 
-        def chain(x: np.ndarray, grad_ab: np.ndarray) -> np.ndarray:
-            a, b = unpack(x)
-            g = np.array([grad_ab[0] * a, grad_ab[1] * b])  # d/d log-params
-            return g if cfg.learn_rate else g[:1]
+        def params(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            x = x_old + np.atleast_2d(z) @ whiten.T
+            rate = np.exp(x[:, 1]) if cfg.learn_rate else np.full(len(x), old[1])  # exactly
+            return np.exp(x[:, 0]), rate
 
-        def perf(x: np.ndarray) -> tuple[float, np.ndarray]:
-            a, b = unpack(x)
+        def values(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            """(objective, KL to the old distribution, importance-sampled J) at the rows of z."""
+            a, b = params(z)
+            with np.errstate(all="ignore"):
+                w = np.exp(gamma_logpdf(alphas, a[:, None], b[:, None]) - log_p_old)
+                perf = np.mean(w * returns, axis=1)
+                objective = _gamma_kl(a, b, *target) if minimise_kl else -perf
+                return objective, _gamma_kl(a, b, *old), perf
+
+        def in_z(z: np.ndarray, grad_ab: np.ndarray) -> np.ndarray:
+            a, b = params(z)
+            return whiten.T @ (grad_ab * np.array([a[0], b[0]]))  # d/dz via d/d log-params
+
+        def perf_grad(z: np.ndarray) -> np.ndarray:
+            a, b = (float(p[0]) for p in params(z))
             w = np.exp(gamma_logpdf(alphas, a, b) - log_p_old)
             d_a = np.log(b) - special.digamma(a) + np.log(alphas)
             d_b = a / b - alphas
-            value = float(np.mean(w * returns))
-            return value, chain(x, np.array([np.mean(w * returns * d_a), np.mean(w * returns * d_b)]))
+            return in_z(z, np.array([np.mean(w * returns * d_a), np.mean(w * returns * d_b)]))
 
-        def kl_target(x):
-            a, b = unpack(x)
-            return (gamma_kl(a, b, cfg.target_shape, cfg.target_rate),
-                    chain(x, gamma_kl_grad(a, b, cfg.target_shape, cfg.target_rate)))
+        def kl_grad(z: np.ndarray, other: tuple[float, float]) -> np.ndarray:
+            a, b = (float(p[0]) for p in params(z))
+            return in_z(z, gamma_kl_grad(a, b, *other))
 
-        def kl_old(x):
-            a, b = unpack(x)
-            return gamma_kl(a, b, *old), chain(x, gamma_kl_grad(a, b, *old))
+        def feasible(objective, kl_old, perf) -> np.ndarray:
+            """Exactly, no tolerance: a tolerance would rank a point just outside a constraint
+            above the optimum on it."""
+            ok = np.isfinite(objective) & np.isfinite(perf) & (kl_old <= cfg.eps)
+            return ok & (perf >= cfg.xi) if minimise_kl else ok
 
-        x0 = np.log(np.array(old if cfg.learn_rate else old[:1]))
-        trust = optimize.NonlinearConstraint(lambda x: kl_old(x)[0], -np.inf, cfg.eps,
-                                             jac=lambda x: kl_old(x)[1][None], keep_feasible=True)
-        if self.threshold_reached:
-            objective = kl_target
-            constraints = [trust, optimize.NonlinearConstraint(
-                lambda x: perf(x)[0], cfg.xi, np.inf, jac=lambda x: perf(x)[1][None])]
-        else:  # before_threshold == "maximize_performance"
-            objective = lambda x: tuple(-v for v in perf(x))  # noqa: E731
-            constraints = [trust]
+        grid = _trust_region_grid(lambda z: values(z)[1], cfg.eps, whiten.shape[1])
+        f_grid, kl_grid, perf_grid = values(grid)
+        ok = feasible(f_grid, kl_grid, perf_grid)
+        ok[0] = True  # the old parameters (the grid's centre) are feasible: J = j_old >= xi there
+        starts = _separated_best(grid[ok], f_grid[ok], N_STARTS,
+                                 START_SEPARATION * np.sqrt(2 * cfg.eps))
+        # O(1) scales over the trust region for SLSQP's merit function and stopping test
+        f_scale = max(float(np.ptp(f_grid[np.isfinite(f_grid)])), 1e-12)
+        p_scale = max(float(np.ptp(perf_grid[np.isfinite(perf_grid)])), 1e-12)
+        bound = 1.5 * float(np.max(np.abs(grid)))
+        constraints = [{"type": "ineq", "fun": lambda z: (cfg.eps - values(z)[1][0]) / cfg.eps,
+                        "jac": lambda z: -kl_grad(z, old) / cfg.eps}]
+        if minimise_kl:
+            objective = lambda z: (float(values(z)[0][0]) / f_scale,  # noqa: E731
+                                   kl_grad(z, target) / f_scale)
+            constraints.append({"type": "ineq",
+                                "fun": lambda z: (values(z)[2][0] - cfg.xi) / p_scale,
+                                "jac": lambda z: perf_grad(z) / p_scale})
+        else:
+            objective = lambda z: (float(values(z)[0][0]) / f_scale,  # noqa: E731
+                                   -perf_grad(z) / f_scale)
 
-        def feasible(x: np.ndarray) -> bool:
-            return (kl_old(x)[0] <= cfg.eps * (1 + 1e-6) and
-                    (not self.threshold_reached or perf(x)[0] >= cfg.xi - 1e-9))
-
-        # trust-constr finds a local optimum: start it from the old parameters and from the best
-        # feasible points of a grid over the trust region; keep the best feasible answer
-        grid = [x for x in _trust_region_grid(x0, lambda x: kl_old(x)[0], cfg.eps)
-                if feasible(x)]
-        grid.sort(key=lambda x: float(objective(x)[0]))
-        starts = [x0] + grid[:N_STARTS - 1]
-        best, best_ok, errors = None, False, []
-        if len(starts) > 1:  # a feasible grid point is an answer too (not a converged one)
-            best = starts[1] if float(objective(starts[1])[0]) < float(objective(x0)[0]) else None
+        best_z, best_f = starts[0], float(values(starts[0])[0][0])
+        converged, errors = [], []  # objectives where SLSQP reported convergence
         for start in starts:
             try:
-                result = optimize.minimize(objective, start, jac=True, method="trust-constr",
+                result = optimize.minimize(objective, start, jac=True, method="SLSQP",
+                                           bounds=[(-bound, bound)] * len(start),
                                            constraints=constraints,
-                                           options={"maxiter": 200, "gtol": 1e-8, "xtol": 1e-10})
+                                           options={"maxiter": 200, "ftol": 1e-12})
             except (ValueError, np.linalg.LinAlgError, FloatingPointError) as err:
                 errors.append(f"{type(err).__name__}: {err}")
                 continue
-            if feasible(result.x) and (best is None or float(objective(result.x)[0])
-                                       <= float(objective(best)[0])):
-                best, best_ok = result.x, bool(result.success)
+            z = _last_feasible(start, result.x, lambda z: bool(feasible(*values(z))[0]))
+            f = float(values(z)[0][0])
+            if result.success:
+                converged.append(f)
+            if f <= best_f:
+                best_z, best_f = z, f
+        # solved: a converged polish reached the best answer (SLSQP may stop a rounding error
+        # short of it with "positive directional derivative" from another start)
+        best_ok = any(f <= best_f + 1e-9 * f_scale for f in converged)
         if errors:
             info["solver_error"] = errors[0]
-        improved = best is not None and float(objective(best)[0]) < float(objective(x0)[0])
-        if best is not None and (best_ok or improved):  # scalars compared, not (value, grad)
-            x = best
-            self.shape, self.rate = unpack(x)
+        f_old = float(f_grid[0])
+        if best_ok or best_f < f_old:  # scalars compared, not (value, grad)
+            if np.any(best_z):  # z = 0 is the old parameters, exactly (not exp(log(shape)))
+                self.shape, self.rate = (float(p[0]) for p in params(best_z))
             info["status"] = "solved" if best_ok else "accepted feasible improvement"
         else:
-            x = x0
+            best_z = np.zeros(whiten.shape[1])
             info["status"] = "solver failed: kept the old distribution"
-        a, b = unpack(x)
-        w = np.exp(gamma_logpdf(alphas, a, b) - log_p_old)
+        _, kl_new, perf_new = values(best_z)
+        w = np.exp(gamma_logpdf(alphas, self.shape, self.rate) - log_p_old)
         info.update({
             "kl_step": gamma_kl(self.shape, self.rate, *old), "starts": len(starts),
             "is_return": float(np.mean(w * returns)),
             "ess": float(w.sum() ** 2 / np.sum(w ** 2)),
-            "performance_active": bool(self.threshold_reached and perf(x)[0]
+            "performance_active": bool(self.threshold_reached and perf_new[0]
                                        <= cfg.xi + 1e-3 * max(1.0, abs(cfg.xi))),
-            "trust_active": bool(kl_old(x)[0] >= cfg.eps * (1 - 1e-3))})
+            "trust_active": bool(kl_new[0] >= cfg.eps * (1 - 1e-3))})
         return self._finish(info)
 
     def _finish(self, info: dict[str, Any]) -> dict[str, Any]:
@@ -250,23 +300,66 @@ class GammaCurriculum:
         self.rng.bit_generator.state = state["rng"]
 
 
-def _trust_region_grid(x0: np.ndarray, kl: Callable[[np.ndarray], float], eps: float,
-                       n: int = GRID_POINTS) -> list[np.ndarray]:
-    """The points of an ``n``-per-axis grid (log-parameters) inside the trust region
-    ``kl(x) <= eps`` around ``x0``; the grid spans the region's extent along 16 directions (2
-    for the shape alone), each found by bisection."""
-    dim = len(x0)
-    directions = ([np.array([1.0]), np.array([-1.0])] if dim == 1 else
-                  [np.array([np.cos(t), np.sin(t)]) for t in np.arange(16) * np.pi / 8])
-    extent = 0.0
-    for d in directions:
-        lo, hi = 0.0, 1.0
-        while kl(x0 + hi * d) < eps and hi < 1e3:
-            lo, hi = hi, 2 * hi
-        for _ in range(50):
-            mid = (lo + hi) / 2
-            lo, hi = (mid, hi) if kl(x0 + mid * d) < eps else (lo, mid)
-        extent = max(extent, hi)
-    axis = np.linspace(-extent, extent, n)
-    offsets = np.stack(np.meshgrid(*[axis] * dim, indexing="ij"), axis=-1).reshape(-1, dim)
-    return [x0 + o for o in offsets if kl(x0 + o) <= eps]
+def _fisher_whitening(shape: float, learn_rate: bool) -> np.ndarray:
+    """A with A^T F A = I, F the Fisher information of Gamma(shape, rate) in (log shape, log
+    rate), [[k^2 psi1(k), -k], [-k, k]] (it does not depend on the rate), so that
+    KL(p_{x_old + A z} || p_old) = |z|^2 / 2 + O(|z|^3). Without ``learn_rate``, the one column
+    that moves the log shape alone."""
+    k = float(shape)
+    fisher = np.array([[k * k * special.polygamma(1, k), -k], [-k, k]])
+    if not learn_rate:
+        return np.array([[1.0 / np.sqrt(fisher[0, 0])], [0.0]])
+    return np.linalg.inv(np.linalg.cholesky(fisher).T)
+
+
+def _trust_region_grid(kl: Callable[[np.ndarray], np.ndarray], eps: float, dim: int) -> np.ndarray:
+    """Points (rows; the first is the centre z = 0) inside the trust region ``kl(z) <= eps`` of
+    the whitened coordinates, vectorised ``kl`` over rows: ``GRID_RADII`` radii out to the
+    region's boundary along each of ``GRID_ANGLES`` directions (the two of the line for the shape
+    alone), the boundary found by bisection along all directions at once. The region is close to
+    the disc |z| <= sqrt(2 eps), so the points cover it evenly in every direction."""
+    if dim == 1:
+        directions = np.array([[1.0], [-1.0]])
+    else:
+        angles = np.arange(GRID_ANGLES) * 2 * np.pi / GRID_ANGLES
+        directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    radii = 2 * np.sqrt(2 * eps) * np.ones(len(directions))
+    for _ in range(40):  # grow until outside (a non-finite KL counts as outside)
+        inside = kl(radii[:, None] * directions) < eps
+        if not inside.any():
+            break
+        radii[inside] *= 2
+    lo, hi = np.zeros_like(radii), radii
+    for _ in range(50):
+        mid = (lo + hi) / 2
+        inside = kl(mid[:, None] * directions) < eps
+        lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
+    n_radii = GRID_RADII * (4 if dim == 1 else 1)
+    fractions = np.arange(1, n_radii + 1) / n_radii
+    rings = (lo[:, None, None] * fractions[None, :, None] * directions[:, None, :]).reshape(-1, dim)
+    return np.concatenate([np.zeros((1, dim)), rings])
+
+
+def _separated_best(points: np.ndarray, values: np.ndarray, n: int, separation: float) -> list:
+    """Up to ``n`` points of lowest value, each at least ``separation`` from those chosen before
+    (the best points of a fine grid would otherwise all lie in one basin)."""
+    chosen: list[np.ndarray] = []
+    free = np.ones(len(points), dtype=bool)
+    while len(chosen) < n and free.any():
+        best = points[np.flatnonzero(free)[np.argmin(values[free])]]
+        chosen.append(best)
+        free &= np.linalg.norm(points - best, axis=1) >= separation
+    return chosen
+
+
+def _last_feasible(start: np.ndarray, end: np.ndarray, feasible: Callable[[np.ndarray], bool],
+                   steps: int = 40) -> np.ndarray:
+    """``end`` if feasible, else the farthest feasible point found by bisection on the segment
+    from the feasible ``start``: a local solver may end a rounding error outside a constraint."""
+    if feasible(end):
+        return end
+    lo, hi = 0.0, 1.0
+    for _ in range(steps):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if feasible(start + mid * (end - start)) else (lo, mid)
+    return start + lo * (end - start)

@@ -6,6 +6,8 @@
     python launchers/train_benchmark_adversary.py --episodes 600 --pool straight swerve \
         results/runs/pool/hiqarl/seed-100 results/runs/pool/rarl/seed-100 \
         --output results/pretrained/benchmark_adversary_v2
+    python launchers/train_benchmark_adversary.py --obstacle-speed 0.4 \
+        --output results/pretrained/benchmark_adversary-speed-0.4
 
 How it is trained: :mod:`hiqarl.benchmark_adversary`. Writes ``agent.msh``, ``config.json``,
 ``train_log.csv`` and ``COMMAND`` into the output folder.
@@ -37,6 +39,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episodes", type=int, default=BenchmarkAdversaryConfig.episodes)
     parser.add_argument("--seed", type=int, default=BenchmarkAdversaryConfig.seed)
     parser.add_argument("--episode-s", type=float, default=BenchmarkAdversaryConfig.episode_s)
+    parser.add_argument("--obstacle-speed", type=float,
+                        default=BenchmarkAdversaryConfig.obstacle_speed,
+                        help="the box's lateral speed in m/s (env.obstacle_speed); it plays "
+                             "only runs trained at the same speed")
     parser.add_argument("--locomotion", default=str(PRETRAINED_DIR / "locomotion"))
     parser.add_argument("--output", type=Path, default=BENCHMARK_ADVERSARY)
     parser.add_argument("--pool", nargs="+", default=list(BenchmarkAdversaryConfig.pool),
@@ -44,7 +50,8 @@ def main(argv: list[str] | None = None) -> int:
                              "folders of seeds no reported table holds")
     args = parser.parse_args(argv)
     cfg = BenchmarkAdversaryConfig(episodes=args.episodes, seed=args.seed,
-                                   episode_s=args.episode_s, pool=tuple(args.pool))
+                                   episode_s=args.episode_s, pool=tuple(args.pool),
+                                   obstacle_speed=args.obstacle_speed)
     cfg.validate()
     locomotion = LocomotionPolicy.load(args.locomotion)
     rows = train_benchmark_adversary(cfg, locomotion, args.output)

@@ -193,3 +193,24 @@ def test_a_stored_environment_without_the_newer_fields_reads_as_it_ran():
     assert old.position_frame == "world" and old.limit_command_rate is False
     new = from_dict(NavigationEnvConfig, {"position_frame": "room", "limit_command_rate": True})
     assert new.position_frame == "room" and new.limit_command_rate is True
+
+
+def test_xi_follows_the_runs_environment(locomotion_dir, tmp_path):
+    """An unset spdl.xi takes the threshold rule of the run's own environment: 20-s episodes
+    237.1; 12-s episodes paying 20 at the target 192.2 (worked out by hand: 1.3 per step
+    walking, 20.5 at the target, gamma 0.99, 120 steps, reached after 90); a given xi stays."""
+    from hiqarl.adversarial_training import trainer_for
+    g = 0.99
+    by_hand = (1.3 * (1 - g ** 90) / (1 - g) + 20.5 * (g ** 90 - g ** 120) / (1 - g)
+               + 1.3 * (1 - g ** 120) / (1 - g)) / 2
+    assert by_hand == pytest.approx(192.2, abs=0.05)
+    base = [f"locomotion_policy={locomotion_dir}"]
+    paper = trainer_for("hiqarl", 0, "paper", base, "x", tmp_path).cfg
+    assert paper.spdl.xi == pytest.approx(237.1)
+    changed = trainer_for("hiqarl", 0, "paper", base + ["env.episode_s=12",
+                          "env.scales.reach_target=20"], "y", tmp_path).cfg
+    assert changed.spdl.xi == pytest.approx(by_hand, abs=0.05)
+    given = trainer_for("hiqarl", 0, "paper", base + ["env.episode_s=12", "spdl.xi=150"], "z",
+                        tmp_path).cfg
+    assert given.spdl.xi == 150.0
+    assert AdversarialTrainConfig().spdl.xi is None  # unset until a run resolves it

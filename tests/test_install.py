@@ -53,7 +53,7 @@ def test_hiqarl_root_names_the_clone(installed, tmp_path):
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == [str(REPO_ROOT / "results/pretrained/locomotion"), "True"]
     table = run_installed(installed, "import sys; from launchers.cli import main; sys.exit(main("
-                          f"['table', '--experiment', 'paper', '--output-dir', {str(tmp_path)!r}]))",
+                          f"['table', '--experiment', 'paper-earlier-code', '--output-dir', {str(tmp_path)!r}]))",
                           root=REPO_ROOT)
     assert table.returncode == 0, table.stderr
     assert "Hi-QARL" in (tmp_path / "table.md").read_text()

@@ -304,8 +304,9 @@ def test_parallel_evaluation_equals_serial_and_a_new_adversary_re_evaluates(tmp_
     # another benchmark adversary is not "already evaluated" (settings hold its path and sha256)
     other = tmp_path / "adv"
     other.mkdir()
-    blob = (REPO_ROOT / "results" / "pretrained" / "benchmark_adversary" / "agent.msh").read_bytes()
-    (other / "agent.msh").write_bytes(blob)
+    for name in ("agent.msh", "config.json"):
+        blob = (REPO_ROOT / "results" / "pretrained" / "benchmark_adversary" / name).read_bytes()
+        (other / name).write_bytes(blob)
     capsys.readouterr()
     assert evaluate.main(base + ["--adversary", str(other), "--methods", "static"]) == 0
     assert "success rate" in capsys.readouterr().out

@@ -54,3 +54,38 @@ def test_finished_runs_keep_both_agents_without_replay_memory(method, learner, l
         assert np.array_equal(drawn, agents[role].draw_action(state))
     (tmp_path / "checkpoint.pkl").unlink()
     assert load_saved_agent(tmp_path, "protagonist") is not None  # no checkpoint needed
+
+
+def test_a_kept_protagonist_refers_to_its_gait_by_path_and_hash(train_tiny, locomotion_dir,
+                                                               tmp_path):
+    """The kept protagonist holds its own networks and a reference to the gait's folder, not a
+    copy of the gait; it acts as the checkpoint's protagonist does, and refuses to load once the
+    gait's files have changed."""
+    import shutil
+    import zipfile
+
+    from agents.locomotion_policy import POLICY_FILE, LocomotionPolicy, folder_hash
+    from foundation.errors import CheckpointError
+    gait = tmp_path / "gait"
+    shutil.copytree(locomotion_dir, gait)
+    run = train_tiny("static", 0, f"locomotion_policy={gait}")
+    names = zipfile.ZipFile(run / "protagonist.msh").namelist()
+    assert not [n for n in names if n.startswith("locomotion.mushroom")]  # no copy of the gait
+    kept = load_saved_agent(run, "protagonist")
+    assert kept.locomotion_reference.path == str(gait.resolve())
+    assert kept.locomotion_reference.sha256 == folder_hash(gait)
+    obs = np.random.default_rng(0).normal(size=(5, 57))
+    assert np.array_equal(kept.locomotion.act(obs), LocomotionPolicy.load(gait).act(obs))
+    (gait / POLICY_FILE).write_bytes((gait / POLICY_FILE).read_bytes() + b"\0")  # changed
+    with pytest.raises(CheckpointError, match="has changed since the agent was saved"):
+        load_saved_agent(run, "protagonist")
+    shutil.rmtree(gait)
+    with pytest.raises(CheckpointError, match="holds no policy.msh"):
+        load_saved_agent(run, "protagonist")
+
+
+def test_a_protagonist_kept_with_a_copy_of_its_gait_still_loads():
+    """Agents saved before references carry the gait inside: they load as they were saved."""
+    from foundation.paths import RUNS_DIR
+    kept = load_saved_agent(RUNS_DIR / "nav200-lanes" / "static" / "seed-100", "protagonist")
+    assert kept.locomotion_reference is None and kept.locomotion is not None

@@ -10,8 +10,9 @@ import pytest
 from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_protagonist
 from environments.navigation import Go1Navigation
+from foundation.errors import ConfigError
 from foundation.paths import REPO_ROOT
-from hiqarl.benchmark import (BENCHMARK_ADVERSARY, BENCHMARK_ENV, BenchmarkConfig, as_observed_by,
+from hiqarl.benchmark import (BENCHMARK_ADVERSARY, BENCHMARK_ENV, BenchmarkConfig, as_played_by,
                               evaluate_protagonist, load_adversary, nearest_switches)
 from hiqarl.benchmark_summary import nearest_switch_summary
 from hiqarl.two_agent_core import TwoAgentCore
@@ -108,11 +109,11 @@ def test_a_run_is_evaluated_in_its_own_position_frame(tmp_path):
     run.mkdir()
     (run / "config.json").write_text(json.dumps({"env": {"position_frame": "room",
                                                          "layout": "training"}}))
-    seen = as_observed_by(BENCHMARK_ENV, run)
+    seen = as_played_by(BENCHMARK_ENV, run)
     assert seen.position_frame == "room" and seen.layout == "benchmark"
     assert seen.terminate_on_collision  # the protocol's rules stay
     (run / "config.json").write_text(json.dumps({"env": {"layout": "training"}}))
-    assert as_observed_by(BENCHMARK_ENV, run).position_frame == "world"  # stored before it
+    assert as_played_by(BENCHMARK_ENV, run).position_frame == "world"  # stored before it
 
 
 def test_validation_protocol_end_to_end(tmp_path, capsys):
@@ -137,7 +138,8 @@ def test_validation_protocol_end_to_end(tmp_path, capsys):
     # the pool protocol plays another adversary into its own file, the validation's untouched
     other = tmp_path / "adv"
     other.mkdir()
-    (other / "agent.msh").write_bytes((BENCHMARK_ADVERSARY / "agent.msh").read_bytes())
+    for name in ("agent.msh", "config.json"):
+        (other / name).write_bytes((BENCHMARK_ADVERSARY / name).read_bytes())
     assert evaluate.main(base + ["--protocol", "validation-pool", "--adversary", str(other)]) == 0
     pool = json.loads((run / "validation_pool.json").read_text())
     assert pool["settings"]["adversary"] == str(other.resolve()) and pool["settings"]["seed"] == 10007
@@ -228,3 +230,34 @@ def test_evaluations_stored_before_a_new_environment_field_still_count_as_done()
     completed = comparable_settings(stored, BenchmarkConfig)
     assert completed["env"]["observe_walls"] is False and completed["still_obstacle"] is False
     assert comparable_settings(None, BenchmarkConfig) is None
+
+
+def test_an_adversary_plays_only_runs_of_its_own_obstacle_speed(tmp_path, capsys):
+    """A run trained at 0.4 m/s is played at 0.4 m/s, and the shipped adversary (trained at 0.3)
+    is refused for it in one line before any episode; an adversary folder whose game is not
+    stored is refused too."""
+    from hiqarl.benchmark import check_same_game, stored_env
+    small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8,
+             "hidden": "(16,)", "compile": "false"}
+    overrides = ["iterations=1", "env.episode_s=0.4", "env.obstacle_speed=0.4"] + [
+        f"protagonist.{k}={v}" for k, v in small.items()]
+    assert train.main(["--method", "static", "--config", "quick", "--runs-dir", str(tmp_path),
+                       "--experiment", "fast", "--quiet", *overrides]) == 0
+    run = tmp_path / "fast" / "static" / "seed-0"
+    assert as_played_by(BENCHMARK_ENV, run).obstacle_speed == 0.4
+    assert stored_env(BENCHMARK_ADVERSARY).obstacle_speed == 0.3
+    capsys.readouterr()
+    assert evaluate.main(["--experiment", "fast", "--runs-dir", str(tmp_path), "--episodes", "1",
+                          "--methods", "static"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "obstacle_speed=0.4" in err and "0.3" in err
+    assert not (run / "benchmark.json").exists()
+    # the still-box protocol has no adversary: nothing to refuse
+    assert evaluate.main(["--experiment", "fast", "--runs-dir", str(tmp_path), "--episodes", "1",
+                          "--methods", "static", "--protocol", "validation-still",
+                          "--no-calibration"]) == 0
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    (bare / "agent.msh").write_bytes((BENCHMARK_ADVERSARY / "agent.msh").read_bytes())
+    with pytest.raises(ConfigError, match="holds no config.json"):
+        check_same_game(bare, BENCHMARK_ENV, "a run")

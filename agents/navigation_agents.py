@@ -10,13 +10,14 @@ from mushroom_rl.utils.spaces import Box
 from agents.decimated import DecimatedAgent
 from agents.hierarchical import HierarchicalNavigationAgent
 from agents.locomotion_policy import LocomotionPolicy
+from agents.greedy_blocker import GreedyBlockerAgent
 from agents.random_obstacle import RandomObstacleAgent
 from agents.learners import build_sac
 from agents.sac_config import SACConfig
 from agents.scripted_navigator import ScriptedNavigator
 from agents.temperature_slot import observation_index
 from agents.uniform_random import StillAgent, UniformRandomAgent
-from environments.navigation import ADV_OBSTACLE_Y, Go1Navigation
+from environments.navigation import ADV_OBSTACLE_Y, ADV_ROBOT_DY, Go1Navigation
 
 
 def decision_info(env: Go1Navigation, obs: np.ndarray, action_dim: int) -> MDPInfo:
@@ -48,12 +49,14 @@ def build_protagonist(env: Go1Navigation, locomotion: LocomotionPolicy,
 
 
 def build_adversary(env: Go1Navigation,
-                    policy: Literal["sac", "temperature_sac", "random", "still"] = "sac",
+                    policy: Literal["sac", "temperature_sac", "random", "still",
+                                    "greedy"] = "sac",
                     sac: SACConfig = SACConfig(), seed: int = 0) -> DecimatedAgent:
     """The obstacle's agent, lateral velocity in [-1, 1] at the navigation rate: ``sac``
     (learned temperature, RARL), ``temperature_sac`` (alpha read from its observation, which
     then ends with it: Hi-QARL), ``random`` (full-speed moves to random lane positions: the
-    Random baseline, :mod:`agents.random_obstacle`) or ``still`` (never moves)."""
+    Random baseline, :mod:`agents.random_obstacle`), ``still`` (never moves) or ``greedy``
+    (full speed towards the robot's y: :mod:`agents.greedy_blocker`)."""
     index = observation_index(env.adv_slice, env.info.observation_space.shape[0],
                               policy == "temperature_sac")
     info = decision_info(env, index, 1)
@@ -65,7 +68,10 @@ def build_adversary(env: Go1Navigation,
                                     ADV_OBSTACLE_Y, seed)
     elif policy == "still":
         inner = StillAgent(info)
+    elif policy == "greedy":
+        inner = GreedyBlockerAgent(info, env.nav_cfg.obstacle_speed / env.nav_cfg.nav_hz,
+                                   ADV_ROBOT_DY)
     else:
         raise ValueError(f"unknown adversary policy {policy!r}; allowed: sac, temperature_sac, "
-                         "random, still")
+                         "random, still, greedy")
     return DecimatedAgent(env.info, inner, env.k, index)

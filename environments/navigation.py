@@ -46,6 +46,8 @@ WALL_DIM = 2
 ADV_OBS_DIM = 6
 ADV_OBSTACLE_Y = 2
 """Where the obstacle's y lies in the adversary's block of the observation."""
+ADV_ROBOT_DY = 1
+"""Where the robot's y relative to the obstacle lies in the adversary's block."""
 ROBOT_BIT = 4
 """Contact bit shared by the robot's collision geoms and the walls/obstacles' affinity."""
 PARKED_Z = -10.0

@@ -31,6 +31,7 @@ from foundation.checkpoint import load_saved_agent
 from foundation.config import from_dict, require, to_dict
 from foundation.errors import CheckpointError, ConfigError, StoredRunsError
 from foundation.paths import PRETRAINED_DIR, require_clone, shown_path
+from hiqarl.methods import METHODS
 from hiqarl.stored_runs import CALIBRATION_DIR, comparable_settings, read_benchmark
 from hiqarl.two_agent_core import TwoAgentCore
 
@@ -58,16 +59,28 @@ class BenchmarkConfig:
     """Protagonists act with their SAC mean action."""
     env: NavigationEnvConfig = BENCHMARK_ENV
     """The benchmark maze, strict success."""
-    STORED_WITHOUT: ClassVar[dict[str, bool]] = {"still_obstacle": False}
-    """Evaluations stored before the field existed played against the adversary."""
+    STORED_WITHOUT: ClassVar[dict[str, bool]] = {"still_obstacle": False,
+                                                 "greedy_blocker": False}
+    """Evaluations stored before the fields existed played against a trained adversary."""
 
     still_obstacle: bool = False
     """No adversary: the moving box stays where each episode places it (at random in its
     lane), as Static trains. What the navigation alone carries over to the room."""
+    greedy_blocker: bool = False
+    """No trained adversary: the box is the greedy blocker (:mod:`agents.greedy_blocker`),
+    each decision the exact maximiser of Table 5's next reward. Deterministic, needs no
+    training, and plays at any obstacle speed."""
 
     def validate(self) -> None:
         require(self.episodes >= 1, f"episodes={self.episodes} must be >= 1")
         require(self.seed >= 0, f"seed={self.seed} must be a non-negative integer")
+        require(not (self.still_obstacle and self.greedy_blocker),
+                "still_obstacle and greedy_blocker exclude each other: one box, one policy")
+
+    @property
+    def trained_adversary(self) -> bool:
+        """Whether the box is a trained adversary loaded from a folder (else a scripted one)."""
+        return not (self.still_obstacle or self.greedy_blocker)
 
 
 VALIDATION_SEED = 10007
@@ -88,7 +101,8 @@ class Protocol:
     cfg: BenchmarkConfig
     """The episodes, the room and the rules."""
     adversary: Path = BENCHMARK_ADVERSARY
-    """The folder of the adversary's ``agent.msh`` (unused where ``cfg.still_obstacle``)."""
+    """The folder of the adversary's ``agent.msh`` (unused where the box is scripted:
+    ``cfg.still_obstacle`` or ``cfg.greedy_blocker``)."""
 
 
 _VALIDATION = dataclasses.replace(BenchmarkConfig(), episodes=50, seed=VALIDATION_SEED)
@@ -99,6 +113,10 @@ PROTOCOLS: dict[str, Protocol] = {
     "validation-pool": Protocol("validation_pool.json", _VALIDATION, POOL_ADVERSARY),
     "validation-still": Protocol("validation_still.json",
                                  dataclasses.replace(_VALIDATION, still_obstacle=True)),
+    "benchmark-greedy": Protocol("benchmark_greedy.json",
+                                 dataclasses.replace(BenchmarkConfig(), greedy_blocker=True)),
+    "validation-greedy": Protocol("validation_greedy.json",
+                                  dataclasses.replace(_VALIDATION, greedy_blocker=True)),
 }
 """Each fixed-adversary protocol by name. ``benchmark`` is the paper's (section 5) with the
 first, shipped adversary (trained against the straight walker); ``benchmark-pool`` the same
@@ -153,15 +171,21 @@ def group_game(group: Path, methods: list[str]) -> dict[str, Any] | None:
     return next(iter(games.values()), None)
 
 
+def adversary_game(folder: Path) -> dict[str, Any]:
+    """The game settings the adversary saved in ``folder`` was trained with, from the
+    ``config.json`` its training wrote; a folder without one is refused in one line."""
+    if not (Path(folder) / "config.json").is_file():
+        raise ConfigError(f"the adversary {shown_path(folder)} holds no config.json: "
+                          "the game it was trained in (its obstacle speed) is unknown")
+    return game_of(stored_env(folder))
+
+
 def check_same_game(adversary_folder: Path, env: NavigationEnvConfig, who: str) -> None:
     """Refuse, in one line, to play ``who`` in ``env`` against the adversary saved in
     ``adversary_folder`` when it was trained with other game settings (another obstacle
     speed): its policy would steer a box it never learnt to move. A folder without the
     ``config.json`` its training wrote is refused too (its game is unknown)."""
-    if not (Path(adversary_folder) / "config.json").is_file():
-        raise ConfigError(f"the adversary {shown_path(adversary_folder)} holds no config.json: "
-                          "the game it was trained in (its obstacle speed) is unknown")
-    trained = game_of(stored_env(adversary_folder))
+    trained = adversary_game(adversary_folder)
     if trained != game_of(env):
         wanted = ", ".join(f"{k}={v}" for k, v in game_of(env).items())
         raise ConfigError(
@@ -173,13 +197,15 @@ def check_same_game(adversary_folder: Path, env: NavigationEnvConfig, who: str) 
 
 def evaluate_protagonist(protagonist: Agent, adversary: Agent | None,
                          cfg: BenchmarkConfig = BenchmarkConfig()) -> list[dict[str, Any]]:
-    """Each benchmark episode's outcome for one protagonist (``adversary``: None with
-    ``cfg.still_obstacle``, which plays a box that never moves)."""
+    """Each benchmark episode's outcome for one protagonist (``adversary``: None where the box
+    is scripted: ``cfg.still_obstacle``, a box that never moves, or ``cfg.greedy_blocker``)."""
     cfg.validate()
     torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
     if cfg.still_obstacle:
         adversary = build_adversary(env, "still")
+    elif cfg.greedy_blocker:
+        adversary = build_adversary(env, "greedy")
     require(adversary is not None, "a protocol with a moving box needs an adversary")
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
@@ -228,14 +254,15 @@ def load_adversary(folder: str | Path) -> Agent:
 
 
 def protocol_adversary(cfg: BenchmarkConfig, folder: str | Path) -> Agent | None:
-    """The adversary ``cfg`` plays against: the one saved in ``folder``, none for a still box."""
-    return None if cfg.still_obstacle else load_adversary(folder)
+    """The adversary ``cfg`` plays against: the one saved in ``folder``, none for a scripted
+    box (built by :func:`evaluate_protagonist`)."""
+    return load_adversary(folder) if cfg.trained_adversary else None
 
 
 def benchmark_settings(cfg: BenchmarkConfig, adversary_path: str | Path) -> dict[str, Any]:
     """What an evaluation depends on, stored with its outcomes: a stored ``benchmark.json``
     with other settings (another episode count, a retrained adversary) is evaluated again."""
-    if cfg.still_obstacle:
+    if not cfg.trained_adversary:
         return {**to_dict(cfg), "adversary": None, "adversary_sha256": None}
     blob = (Path(adversary_path) / "agent.msh").read_bytes()
     return {**to_dict(cfg), "adversary": shown_path(adversary_path),
@@ -248,7 +275,7 @@ def evaluate_run(run: Path, method: str, cfg: BenchmarkConfig, adversary_path: P
     settings; write them to the run's ``file`` atomically."""
     protagonist = load_saved_agent(run, "protagonist")
     observed = as_played_by(cfg.env, run)
-    if not cfg.still_obstacle:
+    if cfg.trained_adversary:
         check_same_game(adversary_path, observed, str(run))
     episodes = evaluate_protagonist(protagonist, protocol_adversary(cfg, adversary_path),
                                     dataclasses.replace(cfg, env=observed))
@@ -267,10 +294,13 @@ def evaluate_calibration(group: Path, cfg: BenchmarkConfig, adversary_path: Path
     ``locomotion_path``'s gait, as the experiment's runs are played (same settings), into
     ``group/calibration/<name>/<file>``; yields one line per protagonist. Already evaluated
     with these settings: skipped."""
-    if not cfg.still_obstacle:  # the walkers meet the box at the speed the adversary learnt
-        check_same_game(adversary_path, cfg.env, "the calibration walkers")  # it is known
-        cfg = dataclasses.replace(cfg, env=dataclasses.replace(
-            cfg.env, **game_of(stored_env(adversary_path))))
+    # the walkers play the experiment's game: its runs' obstacle speed, else the adversary's
+    game = group_game(group, list(METHODS))
+    if game is None and cfg.trained_adversary:
+        game = adversary_game(adversary_path)
+    cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, **(game or {})))
+    if cfg.trained_adversary:
+        check_same_game(adversary_path, cfg.env, "the calibration walkers")
     settings = {**benchmark_settings(cfg, adversary_path),
                 "locomotion_policy": shown_path(locomotion_path)}
     for name, policy in CALIBRATION.items():
@@ -310,7 +340,7 @@ def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,
                     (read_benchmark(run, file) or {}).get("settings"), BenchmarkConfig) == settings:
                 yield f"{run}: already evaluated"
             else:
-                if not cfg.still_obstacle:  # every run checked before any is played
+                if cfg.trained_adversary:  # every run checked before any is played
                     check_same_game(adversary_path, as_played_by(cfg.env, run), str(run))
                 todo.append((run, method))
     if jobs > 1 and len(todo) > 1:

@@ -18,7 +18,11 @@ are skipped unless --force. The protocols (``--protocol``, :data:`hiqarl.benchma
   once, with the chosen ones (docs/evaluation.md); ``validation-pool`` plays them against the
   pool adversary, into ``validation_pool.json``;
 - ``validation-still``: the validation's episodes with the box never moving (no adversary),
-  into ``validation_still.json``.
+  into ``validation_still.json``;
+- ``benchmark-greedy``, ``validation-greedy``: the same episodes against the greedy blocker
+  (:mod:`agents.greedy_blocker`: full speed towards the robot's y, Table 5's reward maximised
+  one decision ahead; no training, any obstacle speed), into ``benchmark_greedy.json`` and
+  ``validation_greedy.json``.
 
 ``--adversary`` replaces a protocol's adversary. The calibration protagonists (the scripted
 straight walker and swerver, over the shipped gait) are played on the same episodes into
@@ -81,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes is not None:
         cfg = dataclasses.replace(cfg, episodes=args.episodes)
     cfg.validate()
-    if not cfg.still_obstacle:
+    if cfg.trained_adversary:
         load_adversary(adversary)  # fail before any work
     group = args.runs_dir / args.experiment
     if not args.only_calibration:

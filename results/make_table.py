@@ -75,9 +75,8 @@ def paper_text(r: dict, protocol: str, fmt: str = "{:.2f} +- {:.2f}") -> str:
 
 
 def markdown(rows: dict[str, dict], experiment: str, protocol: str = "benchmark") -> str:
-    room = ("the benchmark maze"
-            if protocol in PAPER_PROTOCOLS + tuple(BEST_RESPONSE_PROTOCOLS.values())
-            else "the validation episodes")
+    room = ("the validation episodes" if protocol.startswith("validation")
+            else "the benchmark maze")
     lines = [f"Robustness on {room} (success rate), protocol `{protocol}` "
              f"(`{protocol_files()[protocol]}`), experiment `{experiment}`",
              "", f"| Algorithm | seeds | ours: mean +- std | ours: {CI_NAME} | paper (10 seeds) |",

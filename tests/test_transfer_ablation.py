@@ -151,7 +151,8 @@ def test_validation_protocol_end_to_end(tmp_path, capsys):
     assert evaluate.main(base + ["--protocol", "test"]) == 2
     assert capsys.readouterr().err.strip() == (
         "error: unknown protocol 'test'; allowed: "
-        "['benchmark', 'benchmark-pool', 'validation', 'validation-pool', 'validation-still']")
+        "['benchmark', 'benchmark-pool', 'validation', 'validation-pool', 'validation-still', "
+        "'benchmark-greedy', 'validation-greedy']")
 
 
 def write_arm(root, name, frame, rates, train_success):
@@ -211,7 +212,8 @@ def test_ablation_table_refuses_bad_input(tmp_path, capsys):
     assert main(args + ["--protocol", "exam"]) == 2
     assert capsys.readouterr().err.strip() == (
         "error: unknown protocol 'exam'; allowed: "
-        "['benchmark', 'benchmark-pool', 'validation', 'validation-pool', 'validation-still']")
+        "['benchmark', 'benchmark-pool', 'validation', 'validation-pool', 'validation-still', "
+        "'benchmark-greedy', 'validation-greedy']")
     assert main(["--experiments", "nothing", "--runs-dir", str(tmp_path)]) == 2
     assert "is not a results folder of an experiment" in capsys.readouterr().err
 

@@ -40,7 +40,7 @@ class LocomotionTrainConfig:
     n_envs: int = 128
     """Environments stepped together, one batched policy call per step (128, not 64: more
     physics per call amortises the Python around it; with the 3 x 128 actor the
-    collection/physics ratio is ~0.875 instead of ~0.82, launchers/benchmark_locomotion_throughput.py)."""
+    collection/physics ratio is ~0.875 instead of ~0.82, launchers/measure_locomotion_speed.py)."""
     steps_per_env: int = 16
     """Steps per environment per iteration: batch = n_envs * steps_per_env (Table 1: 2048)."""
     total_env_steps: int = 25_000_000

@@ -43,8 +43,14 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "evaluate-locomotion": ("launchers.evaluate_locomotion", "velocity tracking and falls"),
     "train-benchmark-adversary": ("launchers.train_benchmark_adversary",
                                   "the benchmark's rational adversary"),
-    "benchmark-throughput": ("launchers.benchmark_adversarial_throughput",
-                             "control steps/s of training, stock against fast"),
+    "measure-training-speed": ("launchers.measure_training_speed",
+                               "speed: control steps/s of training, stock against fast"),
+    "measure-sac-speed": ("launchers.measure_sac_speed",
+                          "speed: SAC updates/s, FastSAC against stock"),
+    "measure-locomotion-speed": ("launchers.measure_locomotion_speed",
+                                 "speed: locomotion collection against physics alone"),
+    "measure-navigation-speed": ("launchers.measure_navigation_speed",
+                                 "speed: the navigation layer against locomotion alone"),
 }
 """Subcommand -> (module or results script, one-line description)."""
 

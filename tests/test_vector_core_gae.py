@@ -104,13 +104,13 @@ def test_evaluate_runs_whole_episodes():
     assert len(info["tag"]) == len(dataset)
 
 
-def test_throughput_benchmark_replays_the_collections_physics():
-    """The benchmark's physics-only half replays exactly the physics calls the collection made:
+def test_locomotion_speed_measurement_replays_the_collections_physics():
+    """The speed measurement's physics-only half replays exactly the collection's physics calls:
     each replayed call ends where the collection's next call started (pushes change qvel only,
     and no episode ends in 5 steps from a standing start)."""
     from agents.ppo import PPOConfig, build_ppo_agent
     from environments.locomotion import Go1Locomotion
-    from launchers.benchmark_locomotion_throughput import collection, measure, physics_only
+    from launchers.measure_locomotion_speed import collection, measure, physics_only
 
     env = Go1Locomotion(n_envs=3, seed=0)
     core = VectorCore(build_ppo_agent(env.info, PPOConfig()), env)

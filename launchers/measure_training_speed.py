@@ -1,9 +1,10 @@
-"""Benchmark (not a test): control steps/s of an adversarial training iteration, stock against fast.
+"""Speed measurement (not a test): control steps/s of an adversarial training iteration, stock
+against fast.
 
-    python launchers/benchmark_adversarial_throughput.py [--config quick] [--steps 1500]
+    hiqarl measure-training-speed [--config quick] [--steps 1500]
         [--rounds 3] [--variants stock lean-inference fastsac fastsac+compile]
 
-Both agents learning as in training, every variant of :mod:`hiqarl.training_throughput` side by
+Both agents learning as in training, every variant of :mod:`hiqarl.training_speed` side by
 side in one run on one core, against MuJoCo alone stepping the same model; prints steps/s and
 the ratios (target: the training default, fastsac+compile, at 4x stock or more).
 """
@@ -14,7 +15,7 @@ import sys
 
 from hiqarl.adversarial_training import preset
 from hiqarl.command_arguments import reports_refusals
-from hiqarl.training_throughput import VARIANTS, measure, ratio_table
+from hiqarl.training_speed import VARIANTS, measure, ratio_table
 
 
 @reports_refusals

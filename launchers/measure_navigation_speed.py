@@ -1,6 +1,6 @@
-"""Benchmark (not a test): the cost of the navigation layer over plain locomotion.
+"""Speed measurement (not a test): the cost of the navigation layer over plain locomotion.
 
-    python launchers/benchmark_navigation_throughput.py [--policy DIR] [--steps 2000] [--rounds 3]
+    hiqarl measure-navigation-speed [--policy DIR] [--steps 2000] [--rounds 3]
 
 In one run, alternating rounds: (a) navigation steps/s of ``Go1Navigation`` (training layout)
 driven by ``TwoAgentCore`` with both policies in the loop (the hierarchical agent: navigation SAC
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 
 import torch
@@ -27,13 +28,15 @@ from foundation.paths import REPO_ROOT
 from hiqarl.two_agent_core import TwoAgentCore
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", default=str(REPO_ROOT / "results" / "pretrained" / "locomotion"))
     parser.add_argument("--steps", type=int, default=2000, help="control steps per round")
     parser.add_argument("--rounds", type=int, default=3)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
+    if args.steps < 1 or args.rounds < 1:
+        parser.error(f"--steps {args.steps} and --rounds {args.rounds} must be >= 1")
     torch.set_num_threads(1)
     locomotion = LocomotionPolicy.load(args.policy)
     nav_env = Go1Navigation(NavigationEnvConfig(), n_envs=1, seed=0)
@@ -60,7 +63,8 @@ def main() -> None:
     print(f"locomotion control rate/k : {loco:8.1f} navigation steps/s "
           f"({loco * k:.0f} control steps/s)")
     print(f"ratio (navigation layer overhead, 1.0 = free): {nav / loco:.3f}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

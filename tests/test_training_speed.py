@@ -1,4 +1,4 @@
-"""The adversarial throughput benchmark times what training does: both learners take full SAC
+"""The training speed measurement times what training does: both learners take full SAC
 updates on their turn; its ratios are per-round medians."""
 import numpy as np
 import pytest
@@ -6,7 +6,7 @@ import torch
 
 from foundation.config import override
 from hiqarl.adversarial_training import AdversarialTrainConfig
-from hiqarl.training_throughput import build_variant, ratio_table
+from hiqarl.training_speed import build_variant, ratio_table
 
 
 def tiny(locomotion_dir):

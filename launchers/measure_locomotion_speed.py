@@ -1,6 +1,7 @@
-"""Benchmark (not a test): locomotion collection throughput against physics-only stepping.
+"""Speed measurement (not a test): locomotion collection throughput against physics-only
+stepping.
 
-    python launchers/benchmark_locomotion_throughput.py [--policy DIR] [--n-envs 128 [64 ...]]
+    hiqarl measure-locomotion-speed [--policy DIR] [--n-envs 128 [64 ...]]
         [--steps N] [--rounds 15]
 
 Both measurements use the same compiled model (the locomotion simulation options), the same
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -97,7 +99,7 @@ def measure(n_envs: int, steps: int, rounds: int, policy: str | None) -> dict[st
     return out
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     training = preset("paper")
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -112,7 +114,7 @@ def main() -> None:
                         help="a policy folder whose trained PPO agent collects (default: a fresh one)")
     parser.add_argument("--policy-threads", type=int, default=1,
                         help="torch threads of the policy call (the physics threads are idle then)")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     for name in ("steps", "rounds", "policy_threads"):
         if getattr(args, name) is not None and getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')}={getattr(args, name)} must be >= 1")
@@ -135,7 +137,8 @@ def main() -> None:
         quartiles = statistics.quantiles(m["ratio"], n=4) if len(m["ratio"]) > 1 else m["ratio"] * 3
         print(f"  ratio collection/physics: {statistics.median(m['ratio']):.3f} "
               f"(quartiles {quartiles[0]:.3f}-{quartiles[2]:.3f}; target >= 0.85)")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

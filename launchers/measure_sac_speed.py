@@ -1,6 +1,6 @@
-"""Benchmark (not a test): SAC updates/s of FastSAC against stock MushroomRL SAC.
+"""Speed measurement (not a test): SAC updates/s of FastSAC against stock MushroomRL SAC.
 
-    python launchers/benchmark_sac.py [--updates 300] [--rounds 3]
+    hiqarl measure-sac-speed [--updates 300] [--rounds 3]
 
 Identical networks (256x256 actor and twin critics, ReLU), batch 256, one torch thread, the same
 replay contents (random transitions of the navigation protagonist's size: 33 observations, 3
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -37,12 +38,14 @@ def rate(agent, data: list[tuple]) -> float:
     return len(data) / (time.perf_counter() - start)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--updates", type=int, default=300)
     parser.add_argument("--rounds", type=int, default=3)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
+    if args.updates < 1 or args.rounds < 1:
+        parser.error(f"--updates {args.updates} and --rounds {args.rounds} must be >= 1")
     torch.set_num_threads(1)
     obs, act = 33, 3
     info = MDPInfo(Box(-np.inf * np.ones(obs), np.inf * np.ones(obs)), Box(-np.ones(act), np.ones(act)),
@@ -73,7 +76,8 @@ def main() -> None:
     for name in [n for n in agents if n != "stock"]:
         ratios = [f / s for f, s in zip(rates[name], rates["stock"])]
         print(f"ratio {name + '/stock:':24s} {statistics.median(ratios):.2f} (target >= 2.5)")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

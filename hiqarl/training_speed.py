@@ -1,4 +1,5 @@
-"""Control steps/s of an adversarial training iteration, by learning path, against MuJoCo alone.
+"""The speed of adversarial training: control steps/s of an iteration, by learning path, against
+MuJoCo alone.
 
 Each variant is a Hi-QARL training setup of a preset (its environment, SAC settings and
 schedule): the two-agent core on one navigation environment, the adversary learning for one

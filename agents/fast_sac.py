@@ -5,17 +5,18 @@ replay holds ``initial_replay_size``: if it holds more than ``warmup_transitions
 on ``alpha * log pi - min(Q0, Q1)`` and one temperature step; then one critic step towards
 ``r + gamma * (min target Q(s', a') - alpha * log pi(a'|s'))`` and a Polyak update), made cheaper:
 
-* the twin critics are one batched network (weights ``(2, in, out)``, ``torch.baddbmm``) and the
-  sum of their two MSE losses is one backward pass; since the two critics share no parameters and
-  Adam acts element-wise, this equals MushroomRL's two separately fitted critics with their own
-  Adam optimisers;
+* the twin critics are one batched network (:class:`agents.batched_mlp.BatchedMLP`: weights
+  ``(2, in, out)``, ``torch.baddbmm``) and the sum of their two MSE losses is one backward pass;
+  since the two critics share no parameters and Adam acts element-wise, this equals
+  MushroomRL's two separately fitted critics with their own Adam optimisers;
 * the actor's mean and log-std networks are likewise one batched pair;
 * the replay memory is preallocated numpy arrays;
 * the actor step does not compute the critics' weight gradients (MushroomRL computes and
   discards them);
-* the backward passes are written out (:meth:`BatchedMLP.backward` and the actor step's chain
-  rule through the tanh-Gaussian), so an update builds no autograd graph; tests check every
-  gradient against autograd;
+* the backward passes are written out (:meth:`agents.batched_mlp.BatchedMLP.backward` and the
+  actor step's chain rule through the tanh-Gaussian), so an update builds no autograd graph;
+  tests check every gradient against autograd;
+* each Adam step is one call of the fused kernel (:func:`agents.fused_adam.adam_step`);
 * with ``bf16=True`` the hidden layers run on bfloat16 copies of the weights (fast on AMX CPUs),
   while the last layers, the master weights, the Adam state and the Polyak update stay in fp32;
 * with ``compile=True`` the two tensor regions of an update (the actor step's forward and
@@ -35,143 +36,18 @@ import math
 
 import numpy as np
 import torch
-import torch.nn as nn
 from mushroom_rl.core import Agent
 from mushroom_rl.policy import Policy
 
+# BatchedMLP is also imported here for the agents saved before it had a module of its own: their
+# archives name it agents.fast_sac.BatchedMLP, which unpickling looks up in this module
+from agents.batched_mlp import BatchedMLP
+from agents.fused_adam import adam_step, rebind
 from agents.sac_config import SACConfig
 from foundation.checkpoint import copy_without
 from agents.temperature_slot import temperature_of
 
 _HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
-
-
-class BatchedMLP(nn.Module):
-    """``n`` independent ReLU MLPs evaluated as one: input (B, in) or (n, B, in) -> (n, B, out).
-
-    The parameters are fp32 masters. With :meth:`set_bf16`, the hidden layers run on bfloat16
-    copies of them (refreshed by :meth:`refresh` after every optimiser step), so the matrix
-    products use the CPU's bf16 units without a cast per call; the last layer always runs in fp32
-    on its master weights. :meth:`forward_cached` and :meth:`backward` are the forward and the
-    written-out backward pass of a training step; the gradients land on the fp32 masters.
-    """
-
-    def __init__(self, n: int, sizes: list[int]):
-        super().__init__()
-        self.n = n
-        self.weights = nn.ParameterList()
-        self.biases = nn.ParameterList()
-        for a, b in zip(sizes[:-1], sizes[1:]):
-            w = torch.empty(n, a, b)
-            for i in range(n):  # nn.Linear's default initialisation, per member
-                nn.init.kaiming_uniform_(w[i].T, a=math.sqrt(5))
-            bound = 1 / math.sqrt(a)
-            self.weights.append(nn.Parameter(w))
-            self.biases.append(nn.Parameter(torch.empty(n, 1, b).uniform_(-bound, bound)))
-        self.bf16 = False
-        self._shadow: list[tuple[torch.Tensor, torch.Tensor]] = []
-
-    def set_bf16(self, enabled: bool) -> None:
-        self.bf16 = bool(enabled)
-        self.__dict__.pop("_infer_layers", None)
-        self.refresh()
-
-    def refresh(self) -> None:
-        """Copy the hidden layers' fp32 masters into their bf16 shadows (one fused copy)."""
-        if not self.bf16:
-            self._shadow = []
-            return
-        masters = [t for w, b in zip(self.weights[:-1], self.biases[:-1]) for t in (w, b)]
-        with torch.no_grad():
-            if not self._shadow:
-                self._shadow = [(w.to(torch.bfloat16), b.to(torch.bfloat16))
-                                for w, b in zip(self.weights[:-1], self.biases[:-1])]
-            else:
-                torch._foreach_copy_([t for pair in self._shadow for t in pair], masters)
-
-    def _hidden(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
-        return self._shadow if self.bf16 else list(zip(self.weights[:-1], self.biases[:-1]))
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """The networks' output (differentiable by autograd in fp32; training steps use
-        :meth:`forward_cached` and :meth:`backward` instead)."""
-        return self.forward_cached(x)[0]
-
-    def infer(self, x: torch.Tensor) -> torch.Tensor:
-        """:meth:`forward` without ``nn.Module``'s call machinery or the cached layer inputs:
-        the same ops, so the same bits (for the single rows an agent acts on; call it under
-        ``torch.no_grad``)."""
-        layers = self.__dict__.get("_infer_layers")
-        if layers is None:  # the parameter and shadow objects, updated in place
-            layers = self.__dict__["_infer_layers"] = (
-                self._hidden(), (self.weights[-1], self.biases[-1]))
-        hidden, (w_out, b_out) = layers
-        x = x.unsqueeze(0).expand(self.n, -1, -1)
-        if self.bf16:
-            x = x.to(torch.bfloat16)
-        for w, b in hidden:
-            x = torch.relu_(torch.baddbmm(b, x, w))
-        return torch.baddbmm(b_out, x.float() if self.bf16 else x, w_out)
-
-    def __getstate__(self):  # the inference layers are derived, never saved
-        state = dict(self.__dict__)
-        state.pop("_infer_layers", None)
-        return state
-
-    def forward_cached(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
-        """Output and the input of every layer (what :meth:`backward` needs)."""
-        if x.dim() == 2:
-            x = x.unsqueeze(0).expand(self.n, -1, -1)
-        if self.bf16:
-            x = x.to(torch.bfloat16)
-        inputs = []
-        for w, b in self._hidden():
-            inputs.append(x)
-            x = torch.relu_(torch.baddbmm(b, x, w))
-        x = x.float() if self.bf16 else x
-        inputs.append(x)
-        return torch.baddbmm(self.biases[-1], x, self.weights[-1]), inputs  # fp32 last layer
-
-    def backward(self, inputs: list[torch.Tensor], grad_out: torch.Tensor,
-                 weight_grads: bool = True, input_columns: slice | None = None
-                 ) -> torch.Tensor | None:
-        """Backpropagate ``grad_out`` (n, B, out) through the layers whose ``inputs``
-        :meth:`forward_cached` returned: with ``weight_grads`` set the fp32 masters' ``.grad``;
-        with ``input_columns`` return the gradient in those input columns, summed over the
-        members (B, cols)."""
-        grads, g_input = self.gradients(inputs, grad_out, weight_grads, input_columns)
-        if grads is not None:
-            self.set_grads(grads)
-        return g_input
-
-    def gradients(self, inputs: list[torch.Tensor], grad_out: torch.Tensor,
-                  weight_grads: bool = True, input_columns: slice | None = None):
-        """:meth:`backward` without side effects: the fp32 (weight, bias) gradient of every
-        layer (or None) and the input-column gradient (or None)."""
-        weights = [w for w, _ in self._hidden()] + [self.weights[-1]]
-        grads: list[tuple[torch.Tensor, torch.Tensor]] = []
-        grad = grad_out
-        for layer in range(len(weights) - 1, -1, -1):
-            x = inputs[layer]
-            if grad.dtype != x.dtype:
-                grad = grad.to(x.dtype)  # from the fp32 last layer into the bf16 hidden layers
-            if weight_grads:
-                grads.append((torch.bmm(x.transpose(1, 2), grad).float(),  # a no-op in fp32
-                              grad.sum(dim=1, keepdim=True).float()))
-            if layer == 0:
-                break
-            grad = torch.bmm(grad, weights[layer].transpose(1, 2))  # d input of this layer
-            grad = torch.ops.aten.threshold_backward(grad, x, 0.0)  # x: the ReLU's output
-        g_input = None
-        if input_columns is not None:
-            w = weights[0][:, input_columns, :]
-            g_input = torch.bmm(grad, w.transpose(1, 2)).float().sum(dim=0)
-        return (grads[::-1] if weight_grads else None), g_input
-
-    def set_grads(self, grads: list[tuple[torch.Tensor, torch.Tensor]]) -> None:
-        """Write :meth:`gradients`' output into the fp32 masters' ``.grad``."""
-        for w, b, (g_w, g_b) in zip(self.weights, self.biases, grads):
-            w.grad, b.grad = g_w, g_b
 
 
 def alpha_loss_grad(log_alpha: torch.Tensor, logp: torch.Tensor, target_entropy: float
@@ -180,28 +56,6 @@ def alpha_loss_grad(log_alpha: torch.Tensor, logp: torch.Tensor, target_entropy:
     ``-(exp(log_alpha) * (log pi + target_entropy)).mean()``, written out (no autograd graph)."""
     with torch.no_grad():
         return -(log_alpha.exp() * (logp.detach() + target_entropy).mean())
-
-
-def adam_step(optimizer: torch.optim.Adam) -> None:
-    """``optimizer.step()`` for a one-group, fused, plain Adam, as one call of the same fused
-    kernel on the optimiser's own state, without ``Optimizer.step``'s per-call bookkeeping (its
-    first step, which creates the state, is the optimiser's own)."""
-    group = optimizer.param_groups[0]
-    params = group["params"]
-    plain = len(optimizer.param_groups) == 1 and group.get("fused") and not (
-        group["amsgrad"] or group["maximize"] or group.get("decoupled_weight_decay"))
-    if not (plain and optimizer.state and hasattr(torch, "_fused_adam_")):
-        optimizer.step()
-        return
-    states = [optimizer.state[p] for p in params]
-    steps = [st["step"] for st in states]
-    torch._foreach_add_(steps, 1)
-    beta1, beta2 = group["betas"]
-    torch._fused_adam_(params, [p.grad for p in params], [st["exp_avg"] for st in states],
-                       [st["exp_avg_sq"] for st in states], [], steps, amsgrad=False,
-                       lr=group["lr"], beta1=beta1, beta2=beta2,
-                       weight_decay=group["weight_decay"], eps=group["eps"], maximize=False,
-                       grad_scale=None, found_inf=None)
 
 
 def _explain_compile_failures(compiled):
@@ -214,19 +68,6 @@ def _explain_compile_failures(compiled):
                                "kernels (it needs a C++ compiler, e.g. g++); use "
                                f"compile=False. Cause: {err}") from err
     return call
-
-
-def _rebind(optimizer: torch.optim.Optimizer, params: list[torch.Tensor]) -> None:
-    """Make a one-group optimiser update ``params``, carrying each old parameter's state over
-    to the new one in the same position."""
-    group = optimizer.param_groups[0]
-    old = group["params"]
-    if len(optimizer.param_groups) != 1 or len(old) != len(params):
-        raise ValueError(f"cannot rebind an optimiser of {len(old)} parameters to {len(params)}")
-    state = {new: optimizer.state[p] for p, new in zip(old, params) if p in optimizer.state}
-    group["params"] = params
-    optimizer.state.clear()
-    optimizer.state.update(state)
 
 
 class _FastSACPolicy(Policy):
@@ -328,7 +169,7 @@ class FastSAC(Agent):
         for optim, net in ((self.actor_optim, self.actor), (self.critic_optim, self.critic),
                            (self.alpha_optim, None)):
             if optim is not None:  # an acting copy has no optimisers
-                _rebind(optim, list(net.parameters()) if net is not None else [self.log_alpha])
+                rebind(optim, list(net.parameters()) if net is not None else [self.log_alpha])
         self.compile = getattr(self, "compile", False)  # saves made before the option existed
         self.__dict__.pop("_compiled", None)
         self._set_precision()

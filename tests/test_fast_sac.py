@@ -1,4 +1,7 @@
 """FastSAC: fused critics equal two separate ones; it learns; save/load; bf16; temperatures."""
+import io
+import zipfile
+
 import numpy as np
 import pytest
 import torch
@@ -6,10 +9,12 @@ import torch.nn.functional as F
 from mushroom_rl.core import MDPInfo
 from mushroom_rl.utils.spaces import Box
 
-from agents.fast_sac import BatchedMLP, FastSAC
+from agents.batched_mlp import BatchedMLP
+from agents.fast_sac import FastSAC
 from agents.networks import MLP
 from agents.sac_config import SACConfig
-from foundation.checkpoint import agent_from_bytes, agent_to_bytes
+from foundation.checkpoint import agent_from_bytes, agent_to_bytes, load_saved_agent
+from foundation.paths import RUNS_DIR
 
 
 def test_batched_critic_equals_two_separate_networks_and_their_gradients():
@@ -153,7 +158,7 @@ def test_actor_and_critic_gradients_equal_autograd_of_the_sac_losses(per_sample_
 
 
 def test_adam_step_equals_the_optimiser_step():
-    from agents.fast_sac import adam_step
+    from agents.fused_adam import adam_step
     torch.manual_seed(0)
     params = [torch.nn.Parameter(torch.randn(3, 4)), torch.nn.Parameter(torch.randn(4))]
     twins = [torch.nn.Parameter(p.detach().clone()) for p in params]
@@ -378,3 +383,67 @@ def test_initialisation_is_the_stock_learners():
                         assert b.abs().max() <= bound and b.abs().max() > 0.5 * bound
     for p, q in zip(fast.critic.parameters(), fast.target_critic.parameters()):
         assert torch.equal(p, q)
+
+
+KEPT_RUN = RUNS_DIR / "nav200-lanes" / "hiqarl" / "seed-100"
+KEPT_DRAWS = {"protagonist": [[0.5988052, 0.9167883, 0.4475838], [0.6865456, 0.4438980, -0.8933127],
+                              [0.9396866, 0.2077903, -0.1635924]],
+              "adversary": [[0.7492045], [0.8806276], [-0.5309436]]}
+"""What the committed agents' FastSACs drew (``draw_action`` on :func:`kept_states`, torch seed
+11) with the code of the time, when their networks' class lived in ``agents.fast_sac``."""
+
+
+def kept_states(n_obs: int) -> np.ndarray:
+    states = np.random.default_rng(7).normal(size=(3, n_obs))
+    states[:, -1] = np.abs(states[:, -1])  # the temperature slot (the adversary's) is positive
+    return states
+
+
+def actor_pickle(archive: bytes, member: str = "inner.mushroom/actor.torch") -> bytes:
+    """The pickle of an agent archive's actor (``torch.save``: a zip inside the zip)."""
+    actor = zipfile.ZipFile(io.BytesIO(archive)).read(member)
+    inner = zipfile.ZipFile(io.BytesIO(actor))
+    return inner.read(next(n for n in inner.namelist() if n.endswith("data.pkl")))
+
+
+def by_hand(agent: FastSAC, states: np.ndarray, noises: list[np.ndarray]) -> np.ndarray:
+    """The tanh-Gaussian's draws in float64 from the actor's weights: member 0 the mean, 1 the
+    log-std (clamped), ReLU between layers."""
+    layers = [(w.detach().double().numpy(), b.detach().double().numpy())
+              for w, b in zip(agent.actor.weights, agent.actor.biases)]
+    out = []
+    for s, noise in zip(states, noises):
+        heads = []
+        for member in (0, 1):
+            x = s
+            for i, (w, b) in enumerate(layers):
+                x = x @ w[member] + b[member, 0]
+                x = np.maximum(x, 0.0) if i < len(layers) - 1 else x
+            heads.append(x)
+        log_std = np.clip(heads[1], agent.cfg.log_std_min, agent.cfg.log_std_max)
+        a = np.tanh(heads[0] + np.exp(log_std) * noise)
+        out.append(a * agent._scale.double().numpy() + agent._centre.double().numpy())
+    return np.array(out)
+
+
+@pytest.mark.parametrize("role", ["protagonist", "adversary"])
+def test_a_kept_agent_saved_before_the_split_loads_and_acts_as_it_did(role):
+    """The committed agents' archives name the networks' class by its module of the time,
+    ``agents.fast_sac.BatchedMLP``: they load, draw the actions they drew then (within 1e-6: a
+    CPU's matrix products may round otherwise) and the tanh-Gaussian's draws by hand; saved
+    again, they name ``agents.batched_mlp`` and draw the same bits."""
+    assert b"cagents.fast_sac\nBatchedMLP\n" in actor_pickle((KEPT_RUN / f"{role}.msh").read_bytes())
+    inner = load_saved_agent(KEPT_RUN, role).inner
+    assert type(inner) is FastSAC and type(inner.actor) is BatchedMLP
+    states = kept_states(inner.mdp_info.observation_space.shape[0])
+    torch.manual_seed(11)
+    drawn = np.array([inner.draw_action(s) for s in states])
+    assert np.allclose(drawn, KEPT_DRAWS[role], rtol=0, atol=1e-6)
+    torch.manual_seed(11)
+    noises = [torch.randn(1, inner._dims[1]).double().numpy()[0] for _ in states]
+    assert np.allclose(drawn, by_hand(inner, states, noises), rtol=0, atol=1e-5)
+    archive = agent_to_bytes(inner)
+    assert b"cagents.batched_mlp\nBatchedMLP\n" in actor_pickle(archive, "actor.torch")
+    again = agent_from_bytes(archive)
+    torch.manual_seed(11)
+    assert np.array_equal(np.array([again.draw_action(s) for s in states]), drawn)

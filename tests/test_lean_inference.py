@@ -8,7 +8,8 @@ import torch
 from mushroom_rl.core import MDPInfo
 from mushroom_rl.utils.spaces import Box
 
-from agents.fast_sac import BatchedMLP, FastSAC
+from agents.batched_mlp import BatchedMLP
+from agents.fast_sac import FastSAC
 from agents.locomotion_policy import LocomotionPolicy
 from agents.networks import MLP
 from agents.sac_config import SACConfig

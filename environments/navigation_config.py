@@ -42,9 +42,12 @@ class NavigationEnvConfig:
 
     STORED_WITHOUT: ClassVar[dict[str, object]] = {"position_frame": "world",
                                                    "limit_command_rate": False,
-                                                   "observe_walls": False}
+                                                   "observe_walls": False,
+                                                   "n_moving": 1, "observed_obstacles": 1,
+                                                   "observe_extent": False}
     """What runs stored before these fields existed used: world positions, commands passed
-    to the gait without the rate limiter, and no wall in the observation."""
+    to the gait without the rate limiter, no wall in the observation, one moving box and the
+    nearest box alone observed, without its extent."""
 
     locomotion: LocomotionEnvConfig = LocomotionEnvConfig(
         randomization=RandomizationConfig(push_velocity=0.0, command_interval_s=1e9))
@@ -68,6 +71,16 @@ class NavigationEnvConfig:
     observe_walls: bool = False
     """Add to each navigation frame the body-frame vector to the closest point of the nearest
     wall (2 values). Off by default: section 4.1's state has no walls (docs/deviations.md)."""
+    n_moving: int = 1
+    """Moving adversarial boxes, each in its own lane, all moved by one shared adversary policy
+    (1: the paper's task; more: the future work of section 6, docs/many_obstacles.md). More
+    than one needs a layout that draws lanes (``moving_obstacle_x_range``)."""
+    observed_obstacles: int = 1
+    """K: the nearest K boxes (moving and static) in each navigation frame, sorted by distance,
+    padded with the farthest one where fewer exist (1: section 4.1's nearest box alone)."""
+    observe_extent: bool = False
+    """Add each observed box's half sizes along the world axes (2 values per box) after its
+    closest-point vector; off by default, so that K = 1 is section 4.1's frame."""
     limit_command_rate: bool = False
     """Pass the hierarchical agent's commands to the locomotion policy through a rate limiter
     (agents/command_rate.py). Off by default: with it the navigation policy learnt far slower;
@@ -120,6 +133,13 @@ class NavigationEnvConfig:
         require(self.n_static == -1 or 0 <= self.n_static <= layout.max_static,
                 f"layout {self.layout!r} can place 0..{layout.max_static} static obstacles, "
                 f"not n_static={self.n_static}")
+        require(self.observed_obstacles >= 1,
+                f"observed_obstacles={self.observed_obstacles} must be >= 1 (the nearest K boxes)")
+        most = layout.max_moving
+        require(1 <= self.n_moving <= most, f"layout {self.layout!r} can move 1..{most} boxes "
+                f"in lanes of their own, not n_moving={self.n_moving}" + (
+                    "" if most > 1 else "; layouts that draw lanes: " + ", ".join(
+                        sorted(n for n, l in LAYOUTS.items() if l.max_moving > 1))))
 
     @property
     def decimation(self) -> int:

@@ -89,6 +89,45 @@ class Layout:
         hx, hy, _ = self.moving_obstacle_half
         return Box2D(self.moving_obstacle_x if x is None else x, y, hx, hy)
 
+    def lane_box(self, x: float) -> Box2D:
+        """Everywhere a moving box in the lane at ``x`` can be."""
+        hx, hy, _ = self.moving_obstacle_half
+        lo, hi = self.moving_obstacle_y
+        return Box2D(x, (lo + hi) / 2, hx, (hi - lo) / 2 + hy)
+
+    @property
+    def lane_spacing(self) -> float:
+        """The least distance between two lanes' x: the boxes' width plus :attr:`clearance`,
+        so that two moving boxes never overlap and the robot can stand between their lanes."""
+        return 2 * self.moving_obstacle_half[0] + self.clearance
+
+    @property
+    def max_moving(self) -> int:
+        """The most moving boxes the layout can give lanes of their own (1 with a fixed lane)."""
+        if self.moving_obstacle_x_range is None:
+            return 1
+        x0, x1 = self.moving_obstacle_x_range
+        return 1 + int((x1 - x0) // self.lane_spacing)
+
+    def draw_lanes(self, rng: np.random.Generator, n: int = 1) -> list[float]:
+        """The lanes' x of ``n`` moving boxes for one episode, in increasing x. One box: the
+        fixed lane, or one draw uniform in :attr:`moving_obstacle_x_range` (what every layout
+        draws for its single box). Several (docs/many_obstacles.md): uniform over every
+        arrangement in the range whose neighbouring lanes are :attr:`lane_spacing` apart or
+        more, drawn exactly (n sorted uniforms in the range shortened by (n - 1) spacings, the
+        i-th moved up by i spacings), so no draw is ever rejected."""
+        if n > self.max_moving:
+            raise ConfigError(f"layout {self.name!r} can move 1..{self.max_moving} boxes in "
+                              f"lanes of their own, not {n}")
+        if self.moving_obstacle_x_range is None:
+            return [float(self.moving_obstacle_x)]
+        x0, x1 = self.moving_obstacle_x_range
+        if n == 1:
+            return [float(rng.uniform(x0, x1))]
+        spacing = self.lane_spacing
+        free = np.sort(rng.uniform(x0, x1 - (n - 1) * spacing, size=n))
+        return (free + spacing * np.arange(n)).tolist()
+
     def moving_lane(self) -> Box2D:
         """Everywhere the moving box can be (every lane of :attr:`moving_obstacle_x_range`)."""
         hx, hy, _ = self.moving_obstacle_half
@@ -103,13 +142,16 @@ class Layout:
                               f"obstacles, not {n}")
         return dataclasses.replace(self, n_static=n)
 
-    def place_static(self, rng: np.random.Generator, tries: int = 1000) -> list[Box2D]:
+    def place_static(self, rng: np.random.Generator, tries: int = 1000,
+                     lanes: list[float] | None = None) -> list[Box2D]:
         """Draw ``n_static`` boxes that overlap neither the start nor the target region, the
-        walls, the moving obstacle's lane, nor each other (each with ``clearance``)."""
+        walls, the moving boxes' lanes (those at ``lanes``' x, drawn for the episode; None:
+        every lane the layout can draw), nor each other (each with ``clearance``)."""
         if self.n_static == 0:
             return []
         hx, hy, _ = self.static_half
-        keep_out = [self.start.box(), self.target.box(), self.moving_lane(), *self.walls]
+        moving = [self.moving_lane()] if lanes is None else [self.lane_box(x) for x in lanes]
+        keep_out = [self.start.box(), self.target.box(), *moving, *self.walls]
         placed: list[Box2D] = []
         for _ in range(tries):
             x, y = self.static_region.sample(rng)
@@ -165,6 +207,13 @@ LAYOUTS["training_wide"] = dataclasses.replace(
 # that one obstacle position cannot be learnt by heart; the benchmark's lane, x = 0, is inside.
 LAYOUTS["training_lanes"] = dataclasses.replace(
     LAYOUTS["training"], name="training_lanes", moving_obstacle_x_range=(-1.5, 1.5))
+# The benchmark room with lanes drawn at each episode within 2 m of its middle, so that several
+# moving boxes get lanes of their own (`n_moving`, docs/many_obstacles.md; section 6 names
+# several moving obstacles as future work): two lanes at least 0.95 m apart leave the static
+# boxes, drawn after the lanes and kept 0.45 m from them, 2.2 m or more of the 6 m between the
+# start and target regions' clearances.
+LAYOUTS["benchmark_lanes"] = dataclasses.replace(
+    LAYOUTS["benchmark"], name="benchmark_lanes", moving_obstacle_x_range=(-2.0, 2.0))
 # The first benchmark, kept for comparison: the same room with two inner walls forcing an S-shaped
 # path. Protagonists cannot see walls: 70 % of the benchmark episodes of the `quick` runs
 # ended on a wall (docs/reproduction.md).

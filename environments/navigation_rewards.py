@@ -82,3 +82,12 @@ def navigation_terms(s: NavState, cfg: NavigationEnvConfig, scale: float = 1.0
 def adversary_reward(s: NavState, cfg: NavigationEnvConfig, scale: float = 1.0) -> np.ndarray:
     """Table 5 times ``scale``."""
     return scale * cfg.scales.adversary_tracking * adversary_tracking(s, cfg)
+
+
+def box_rewards(s: NavState, moving_y: np.ndarray, cfg: NavigationEnvConfig,
+                scale: float = 1.0) -> np.ndarray:
+    """Table 5 times ``scale`` for each moving box at ``moving_y`` (N, n_moving): column j is
+    the reward of box j's own transition, exp(-|y_robot - y_j|) weighted; column 0 is
+    :func:`adversary_reward` when ``s.obstacle_y`` is box 0's y."""
+    return (scale * cfg.scales.adversary_tracking
+            * np.exp(-np.abs(s.position[:, 1:2] - moving_y)))

@@ -26,7 +26,7 @@ class NavigationStep:
     hit_obstacle: np.ndarray
     """The robot touches an obstacle (moving or static)."""
     hit_moving_obstacle: np.ndarray
-    """The robot touches the moving (adversary's) obstacle."""
+    """The robot touches the moving (adversary's) obstacle, or one of them."""
     hit_wall: np.ndarray
     """The robot touches a wall."""
     fell: np.ndarray
@@ -38,20 +38,29 @@ class NavigationStep:
     distance: np.ndarray
     """Distance from the trunk to the target (m)."""
     adversary_reward: np.ndarray
-    """The adversary's reward (Table 5), scaled as the protagonist's (1/k per control step)."""
+    """The adversary's reward (Table 5) for the first moving box, scaled as the protagonist's
+    (1/k per control step); every box's is in :attr:`moving_rewards`."""
     reward_terms: np.ndarray
     """The protagonist's weighted Table 4 terms, :attr:`TERM_NAMES` order (last axis)."""
     position: np.ndarray
     """Trunk x, y in the world frame."""
     obstacle_x: np.ndarray
-    """The moving obstacle's lane (its centre x)."""
+    """The (first) moving obstacle's lane (its centre x)."""
     obstacle_y: np.ndarray
-    """The moving obstacle's centre y."""
+    """The (first) moving obstacle's centre y."""
     nearest_obstacle: np.ndarray
-    """Which box the navigation frame observes as the nearest: 0 the moving one, then the
-    static ones in placement order."""
+    """Which box the navigation frame observes as the nearest: 0 the moving one (0 ..
+    n_moving - 1 the moving ones), then the static ones in placement order."""
     qpos: np.ndarray
     """The robot's generalised positions (for replay and video)."""
+    moving_x: np.ndarray | None = None
+    """Every moving box's lane (last axis: box; column 0 is :attr:`obstacle_x`); None in
+    records built without it (single-box test doubles)."""
+    moving_y: np.ndarray | None = None
+    """Every moving box's centre y (column 0 is :attr:`obstacle_y`)."""
+    moving_rewards: np.ndarray | None = None
+    """Every moving box's Table 5 reward, scaled as :attr:`adversary_reward` (column 0 is it):
+    the shared adversary learns from each box's own transition (docs/many_obstacles.md)."""
 
     @property
     def collided(self) -> np.ndarray:
@@ -67,5 +76,5 @@ class NavigationStep:
 
     def row(self, i: int) -> NavigationStep:
         """The record of environment ``i`` alone."""
-        return NavigationStep(**{f.name: getattr(self, f.name)[i]
-                                 for f in dataclasses.fields(self)})
+        return NavigationStep(**{f.name: None if getattr(self, f.name) is None
+                                 else getattr(self, f.name)[i] for f in dataclasses.fields(self)})

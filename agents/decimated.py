@@ -11,6 +11,11 @@ between; ``fit`` turns the 50 Hz transitions it is given into navigation-level t
 is consistent), cutting a block short where an episode ends, and hands them to the inner agent.
 The held action is part of the action this agent returns (``action_slot``), so the block's action
 is read from the dataset that the Core passes, not from hidden state.
+
+:class:`SharedAdversary` is the decimated agent of several moving boxes that share one policy
+(parameter sharing, as multi-agent RL does for homogeneous agents; docs/many_obstacles.md):
+each box acts on its own block of the observation, and each box's k-step transition, with its
+own reward, goes to the one inner agent.
 """
 from __future__ import annotations
 
@@ -129,16 +134,71 @@ class DecimatedAgent(Agent):
             self.inner.store(transitions)
 
 
+class SharedAdversary(DecimatedAgent):
+    """Several moving boxes moved by one shared ``inner`` policy, every ``k`` steps: row j of
+    ``box_index`` (boxes x observation size) is where box j's observation lies in the state.
+    Each decision asks ``inner`` once for the batch of the boxes' observations; the returned
+    action holds one velocity per box. :meth:`aggregate` turns each 50 Hz sample, whose reward
+    holds one value per box, into one decision-level transition per box and block (box after
+    box), so the inner agent learns from every box's experience."""
+
+    def __init__(self, mdp_info, inner: Agent, k: int, box_index: np.ndarray):
+        box_index = np.asarray(box_index)
+        if box_index.ndim != 2 or len(box_index) < 1:
+            raise ValueError(f"box_index of shape {box_index.shape} must be (boxes, entries)")
+        super().__init__(mdp_info, inner, k, box_index)
+
+    @property
+    def boxes(self) -> int:
+        """The moving boxes this agent moves."""
+        return len(self.obs_slice)
+
+    def decide(self, state: np.ndarray) -> np.ndarray:
+        if self._t % self.k == 0 or self._held is None:
+            obs = np.asarray(state)[self.obs_slice]  # (boxes, entries)
+            if self.observation_log is not None:
+                self.observation_log.extend(obs)
+            action = (mean_action(self.inner, obs) if self.deterministic
+                      else self.inner.draw_action(obs))
+            self._held = np.asarray(action, dtype=np.float64).reshape(self.boxes)
+        self._t += 1
+        return self._held
+
+    def aggregate(self, dataset) -> list[tuple]:
+        """Decision-level transitions of ``dataset``, one per box and block (rewards: one per
+        box, or one shared by all); an unfinished block is kept for the next call."""
+        out = []
+        for state, action, reward, next_state, absorbing, last in dataset:
+            if self._block is None:
+                self._block = [state[self.obs_slice],
+                               np.asarray(action)[self.action_slot].reshape(self.boxes, 1),
+                               np.zeros(self.boxes), 0]
+            self._block[2] = self._block[2] + np.broadcast_to(
+                np.asarray(reward, dtype=np.float64), (self.boxes,))
+            self._block[3] += 1
+            if self._block[3] == self.k or absorbing or last:
+                s, a, r, _ = self._block
+                ss = next_state[self.obs_slice]
+                out.extend((s[j], a[j], float(r[j]), ss[j], bool(absorbing), bool(last))
+                           for j in range(self.boxes))
+                self._block = None
+        return out
+
+
 def mean_action(agent: Agent, state: np.ndarray) -> np.ndarray:
-    """The deterministic action of a SAC agent (MushroomRL's or FastSAC); other agents draw."""
+    """The deterministic action of a SAC agent (MushroomRL's or FastSAC) at ``state``, or at
+    each row of a batch of states; other agents draw."""
     import torch
+    one = np.ndim(state) == 1
     if hasattr(agent, "actor") and hasattr(agent, "_scale"):  # FastSAC
         with torch.no_grad():
             mu = agent.actor(torch.as_tensor(np.atleast_2d(state), dtype=torch.float32))[0]
-            return (torch.tanh(mu) * agent._scale + agent._centre).numpy()[0]
+            out = (torch.tanh(mu) * agent._scale + agent._centre).numpy()
+            return out[0] if one else out
     policy = agent.policy
     if hasattr(policy, "_mu_approximator"):  # MushroomRL SACPolicy
         with torch.no_grad():
             mu = policy._mu_approximator.predict(np.atleast_2d(state), output_tensor=True)
-            return (torch.tanh(mu) * policy._delta_a + policy._central_a).numpy()[0]
+            out = (torch.tanh(mu) * policy._delta_a + policy._central_a).numpy()
+            return out[0] if one else out
     return agent.draw_action(state)

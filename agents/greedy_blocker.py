@@ -30,6 +30,9 @@ class GreedyBlockerPolicy(Policy):
         self._add_save_attr(max_step="primitive", dy_index="primitive")
 
     def draw_action(self, state):
+        if np.ndim(state) == 2:  # several boxes, one row each: each blocks on its own dy
+            dy = np.asarray(state, dtype=np.float64)[:, self.dy_index]
+            return np.clip(dy / self.max_step, -1.0, 1.0)[:, None]
         return np.array([np.clip(float(state[self.dy_index]) / self.max_step, -1.0, 1.0)])
 
     def reset(self):

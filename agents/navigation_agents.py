@@ -7,7 +7,7 @@ import numpy as np
 from mushroom_rl.core import MDPInfo
 from mushroom_rl.utils.spaces import Box
 
-from agents.decimated import DecimatedAgent
+from agents.decimated import DecimatedAgent, SharedAdversary
 from agents.hierarchical import HierarchicalNavigationAgent
 from agents.locomotion_policy import LocomotionPolicy
 from agents.greedy_blocker import GreedyBlockerAgent
@@ -17,7 +17,7 @@ from agents.sac_config import SACConfig
 from agents.scripted_navigator import ScriptedNavigator
 from agents.temperature_slot import observation_index
 from agents.uniform_random import StillAgent, UniformRandomAgent
-from environments.navigation import ADV_OBSTACLE_Y, ADV_ROBOT_DY, Go1Navigation
+from environments.navigation import ADV_OBS_DIM, ADV_OBSTACLE_Y, ADV_ROBOT_DY, Go1Navigation
 
 
 def decision_info(env: Go1Navigation, obs: np.ndarray, action_dim: int) -> MDPInfo:
@@ -56,10 +56,12 @@ def build_adversary(env: Go1Navigation,
     (learned temperature, RARL), ``temperature_sac`` (alpha read from its observation, which
     then ends with it: Hi-QARL), ``random`` (full-speed moves to random lane positions: the
     Random baseline, :mod:`agents.random_obstacle`), ``still`` (never moves) or ``greedy``
-    (full speed towards the robot's y: :mod:`agents.greedy_blocker`)."""
+    (full speed towards the robot's y: :mod:`agents.greedy_blocker`). With several moving
+    boxes (``env.n_moving`` > 1), one such policy shared by them all
+    (:class:`agents.decimated.SharedAdversary`), each box acting on its own block."""
     index = observation_index(env.adv_slice, env.info.observation_space.shape[0],
                               policy == "temperature_sac")
-    info = decision_info(env, index, 1)
+    info = decision_info(env, index, 1)  # one box's decision problem, the same for each
     if policy in ("sac", "temperature_sac"):
         inner = build_sac(info, sac, per_sample_temperature=policy == "temperature_sac")
     elif policy == "random":
@@ -74,4 +76,59 @@ def build_adversary(env: Go1Navigation,
     else:
         raise ValueError(f"unknown adversary policy {policy!r}; allowed: sac, temperature_sac, "
                          "random, still, greedy")
+    if env.n_moving > 1:
+        return SharedAdversary(env.info, inner, env.k, box_index(env, len(index) > ADV_OBS_DIM))
     return DecimatedAgent(env.info, inner, env.k, index)
+
+
+def box_index(env: Go1Navigation, reads_temperature: bool) -> np.ndarray:
+    """(n_moving, entries): where each moving box's adversary observation lies in the state the
+    core passes (its block, then the temperature slot where the policy reads it)."""
+    obs_dim = env.info.observation_space.shape[0]
+    return np.stack([observation_index(block, obs_dim, reads_temperature)
+                     for block in env.adv_slices])
+
+
+def observed_index(obs_slice: slice | np.ndarray) -> np.ndarray:
+    """The entries of the state a decimated agent reading ``obs_slice`` sees."""
+    if isinstance(obs_slice, slice):
+        return np.arange(obs_slice.start or 0, obs_slice.stop, obs_slice.step or 1)
+    return np.asarray(obs_slice)
+
+
+def adversary_for(adversary: DecimatedAgent, env: Go1Navigation) -> DecimatedAgent:
+    """A saved single-box adversary as it plays ``env``: unchanged with one moving box; with
+    several, its inner policy shared by every box (:class:`agents.decimated.SharedAdversary`;
+    how the benchmark's adversary plays a room of several moving boxes). A box count or an
+    observation that does not fit is refused in one line."""
+    boxes = getattr(adversary, "boxes", 1)
+    if boxes == env.n_moving:
+        return adversary
+    width = len(observed_index(adversary.obs_slice))
+    if boxes != 1 or width not in (ADV_OBS_DIM, ADV_OBS_DIM + 1) or adversary.k != env.k:
+        raise ValueError(f"the adversary moves {boxes} box(es), reading {width} entries every "
+                         f"{adversary.k} control steps; this environment has n_moving="
+                         f"{env.n_moving} and {ADV_OBS_DIM} entries (and a temperature) per "
+                         f"box every {env.k} steps")
+    shared = SharedAdversary(env.info, adversary.inner, env.k,
+                             box_index(env, width == ADV_OBS_DIM + 1))
+    shared.deterministic = adversary.deterministic
+    return shared
+
+
+def protagonist_for(protagonist: DecimatedAgent, env: Go1Navigation) -> DecimatedAgent:
+    """A saved protagonist reading ``env``'s navigation block, and the temperature slot after
+    ``env``'s observation where it reads one (the slot moves with the number of moving boxes:
+    a protagonist trained with one box plays rooms of several). Unchanged where its entries
+    are already those; a navigation block of another size is refused in one line."""
+    index = observed_index(protagonist.obs_slice)
+    width = env.nav_slice.stop - env.nav_slice.start
+    if len(index) not in (width, width + 1):
+        raise ValueError(f"the protagonist reads {len(index)} entries; this environment's "
+                         f"navigation block holds {width} (and a temperature): evaluate it with "
+                         "its run's observation settings (hiqarl.benchmark.as_played_by)")
+    wanted = observation_index(env.nav_slice, env.info.observation_space.shape[0],
+                               len(index) == width + 1)
+    if not np.array_equal(index, wanted):
+        protagonist.obs_slice = wanted
+    return protagonist

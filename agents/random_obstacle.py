@@ -5,7 +5,8 @@ navigation rate average out (a random walk of 0.03 m steps: about 0.17 m RMS lat
 over a 20-s episode in the training lane), which makes Random a second Static. Here the obstacle
 goes to random positions of its lane at full speed: it draws a lane position uniformly, moves
 there at ``obstacle_speed``, and draws the next one on arrival (about 1 m RMS displacement over a
-20-s episode in the default 3-m lane).
+20-s episode in the default 3-m lane). Shared by several moving boxes, it is given their
+observations as a batch and keeps one goal per box: each box goes its own random way.
 """
 from __future__ import annotations
 
@@ -26,9 +27,20 @@ class RandomWaypointPolicy(Policy):
         self.rng = np.random.default_rng(seed)
         self.goal: float | None = None
         self._add_save_attr(lane="primitive", max_step="primitive", y_index="primitive",
-                            rng="pickle", goal="primitive")
+                            rng="pickle", goal="primitive", goals="numpy")
+
+    goals: np.ndarray | None = None
+    """Each box's goal where the policy moves several boxes (a batch of observations)."""
 
     def draw_action(self, state):
+        if np.ndim(state) == 2:  # several boxes, one row each (agents/decimated.py)
+            y = np.asarray(state)[:, self.y_index].astype(np.float64)
+            if self.goals is None or len(self.goals) != len(y):
+                self.goals = np.full(len(y), np.nan)
+            for j in range(len(y)):  # box after box, as one box draws its goals
+                if np.isnan(self.goals[j]) or abs(self.goals[j] - y[j]) < 1e-6:
+                    self.goals[j] = float(self.rng.uniform(*self.lane))
+            return np.clip((self.goals - y) / self.max_step, -1.0, 1.0)[:, None]
         y = float(state[self.y_index])
         if self.goal is None or abs(self.goal - y) < 1e-6:  # arrived: the next position
             self.goal = float(self.rng.uniform(*self.lane))
@@ -37,6 +49,7 @@ class RandomWaypointPolicy(Policy):
 
     def reset(self):
         self.goal = None
+        self.goals = None
 
 
 class RandomObstacleAgent(Agent):

@@ -34,14 +34,14 @@ class UniformRandomAgent(Agent):
 
 
 class ZeroPolicy(Policy):
-    """Always the zero action."""
+    """Always the zero action (one row of zeros per row of a batch of states)."""
 
     def __init__(self, dim: int):
         self.dim = int(dim)
         self._add_save_attr(dim="primitive")
 
     def draw_action(self, state):
-        return np.zeros(self.dim)
+        return np.zeros(np.shape(state)[:-1] + (self.dim,))
 
     def reset(self):
         pass

@@ -62,7 +62,8 @@ def play_episode(cfg: NavigationEnvConfig, seed: int, locomotion: LocomotionPoli
     core.temperature = temperature
     record = core.run(n_episodes=1, record_trajectory=True)[0]
     # the episode's target and static boxes, kept until the next reset
-    return PlayedEpisode(cfg, seed, env.layout, record, env.target[0].tolist(), env.obstacle_boxes()[0][1:])
+    return PlayedEpisode(cfg, seed, env.layout, record, env.target[0].tolist(),
+                         env.obstacle_boxes()[0][env.n_moving:])
 
 
 def draw_episode(episode: PlayedEpisode, path: str | os.PathLike, title: str = "") -> None:
@@ -83,6 +84,8 @@ def film_episode(episode: PlayedEpisode, path: str | os.PathLike) -> str | None:
             "config": to_dict(episode.config), "seed": episode.seed,
             "qpos": record.trajectory["qpos"], "obstacle_x": record.trajectory["obstacle_x"],
             "obstacle_y": record.trajectory["obstacle_y"],
+            **{k: record.trajectory[k] for k in ("moving_x", "moving_y")
+               if k in record.trajectory},  # several moving boxes
             "target": list(episode.target), "statics": [[b.x, b.y] for b in episode.statics]}))
         subprocess.run([sys.executable, "-m", "hiqarl.navigation_video", str(recorded), str(path)],
                        check=True, env={**os.environ, "MUJOCO_GL": backend})

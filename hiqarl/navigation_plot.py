@@ -38,11 +38,16 @@ def plot_episode(layout: Layout, record: EpisodeRecord, target: np.ndarray,
         ax.add_patch(rect(wall, color="0.45"))
     for box in static_boxes:
         ax.add_patch(rect(box, color="tab:blue", alpha=0.8, label="static obstacle"))
-    if len(obs_y):
-        ax.plot(np.full_like(obs_y, lane), obs_y, color="goldenrod", lw=6,
-                alpha=0.25, solid_capstyle="butt", label="moving obstacle path")
-        ax.add_patch(rect(layout.moving_obstacle_box(float(obs_y[-1]), lane), color="gold",
-                          label="moving obstacle (end)"))
+    paths = [(lane, obs_y)]
+    if traj.get("moving_y"):  # several moving boxes: each one's lane and path
+        ys, xs = np.array(traj["moving_y"]), np.array(traj["moving_x"])
+        paths = [(float(xs[0, j]), ys[:, j]) for j in range(ys.shape[1])]
+    for x, y in paths:
+        if len(y):
+            ax.plot(np.full_like(y, x), y, color="goldenrod", lw=6,
+                    alpha=0.25, solid_capstyle="butt", label="moving obstacle path")
+            ax.add_patch(rect(layout.moving_obstacle_box(float(y[-1]), x), color="gold",
+                              label="moving obstacle (end)"))
     ax.add_patch(Circle(tuple(target), 0.5, color="red", alpha=0.3, label="target (0.5 m)"))
     ax.plot(*target, "r*", ms=12)
     if len(pos):

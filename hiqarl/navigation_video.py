@@ -28,8 +28,11 @@ def main(episode_path: str, out_path: str, every: int = 5, size=(400, 260)) -> N
     layout = env.layout
     mocap = env._obstacle_mocap
     lane = episode.get("obstacle_x") or [layout.moving_obstacle_x] * len(episode["qpos"])
-    for j in range(1, len(mocap)):
-        xy = episode["statics"][j - 1] if j <= len(episode["statics"]) else None
+    lanes = episode.get("moving_x") or [[x] for x in lane]  # per step, each moving box's
+    ys = episode.get("moving_y") or [[y] for y in episode["obstacle_y"]]
+    n = env.n_moving
+    for j in range(n, len(mocap)):
+        xy = episode["statics"][j - n] if j - n < len(episode["statics"]) else None
         data.mocap_pos[mocap[j]] = ([*xy, layout.static_half[2]] if xy else [0, 0, PARKED_Z])
     data.mocap_pos[env._target_mocap] = [*episode["target"], 0.005]
     camera = mujoco.MjvCamera()
@@ -40,8 +43,9 @@ def main(episode_path: str, out_path: str, every: int = 5, size=(400, 260)) -> N
     with mujoco.Renderer(model, size[1], size[0]) as renderer:
         for t in range(0, len(episode["qpos"]), every):
             data.qpos[:] = episode["qpos"][t]
-            data.mocap_pos[mocap[0]] = [lane[t], episode["obstacle_y"][t],
-                                        layout.moving_obstacle_half[2]]
+            for j in range(n):
+                data.mocap_pos[mocap[j]] = [lanes[t][j], ys[t][j],
+                                            layout.moving_obstacle_half[2]]
             mujoco.mj_forward(model, data)
             renderer.update_scene(data, camera)
             frames.append(Image.fromarray(renderer.render()))

@@ -14,6 +14,11 @@ samples gathered since the last fit when an episode ends (or a call returns mid-
 the learner's replay memory without a gradient step (``agent.store``): every transition reaches
 the memory with its absorbing and last flags, and the gradient steps stay one per
 ``n_steps_per_fit`` control steps of each episode. The idle agent's samples are dropped.
+
+Several moving boxes (``n_moving`` > 1, docs/many_obstacles.md): the adversary is one policy
+shared by the boxes (:class:`agents.decimated.SharedAdversary`); its sample's reward holds each
+box's Table 5 reward (the record's ``moving_rewards``), from which it makes one transition per
+box. The episode's adversary return is the mean of the boxes' returns.
 """
 from __future__ import annotations
 
@@ -41,6 +46,7 @@ class EpisodeRecord:
     length: int
     protagonist_return: float
     adversary_return: float
+    """The adversary's (Table 5) return; with several moving boxes, the mean of theirs."""
     protagonist_discounted_return: float
     temperature: float | None = None
     phase: str = ""
@@ -57,6 +63,13 @@ class TwoAgentCore(Core):
 
     def __init__(self, protagonist: Agent, adversary: Agent, mdp):
         super().__init__(protagonist, mdp)
+        self.boxes = getattr(adversary, "boxes", 1)
+        """The moving boxes the adversary moves (one per moving box of the environment)."""
+        if self.boxes != getattr(mdp, "n_moving", 1):
+            raise ValueError(f"the adversary moves {self.boxes} box(es) but the environment "
+                             f"has n_moving={getattr(mdp, 'n_moving', 1)}: build it for this "
+                             "environment (agents.navigation_agents.build_adversary, "
+                             "adversary_for)")
         self.agents = {"protagonist": protagonist, "adversary": adversary}
         self.episodes: list[EpisodeRecord] = []
         self.temperature: float | None = None
@@ -99,6 +112,8 @@ class TwoAgentCore(Core):
                 if record_trajectory:
                     self._trajectory = {"position": [], "obstacle_x": [], "obstacle_y": [],
                                         "nearest_obstacle": [], "qpos": []}
+                    if self.boxes > 1:  # every moving box's lane and y, per step
+                        self._trajectory.update(moving_x=[], moving_y=[])
             samples, step = self._two_agent_step()
             steps += 1
             since_fit += 1
@@ -133,10 +148,14 @@ class TwoAgentCore(Core):
                                      np.ravel(a_a)[adversary.env_action_slot]])
         next_state, reward, absorbing, step = self.mdp.step(env_action)
         next_state = self._with_temperature(next_state)
-        r_adv = float(step.adversary_reward)
+        if self.boxes == 1:
+            r_adv = float(step.adversary_reward)
+            self._returns["adversary"] += r_adv
+        else:  # each box's own reward, for its own transition
+            r_adv = np.asarray(step.moving_rewards, dtype=np.float64)
+            self._returns["adversary"] += float(np.mean(r_adv))
         gamma_step = self.mdp.info.gamma ** (self._episode_steps / getattr(self.mdp, "k", 1))
         self._returns["protagonist"] += reward
-        self._returns["adversary"] += r_adv
         self._returns["discounted"] += gamma_step * reward
         self._terms += step.reward_terms
         self._episode_steps += 1
@@ -150,6 +169,9 @@ class TwoAgentCore(Core):
             self._trajectory["obstacle_y"].append(float(step.obstacle_y))
             self._trajectory["nearest_obstacle"].append(int(step.nearest_obstacle))
             self._trajectory["qpos"].append(np.asarray(step.qpos).tolist())
+            if self.boxes > 1:
+                self._trajectory["moving_x"].append(np.asarray(step.moving_x).tolist())
+                self._trajectory["moving_y"].append(np.asarray(step.moving_y).tolist())
         self._last = bool(absorbing) or self._episode_steps >= self.mdp.info.horizon
         self._state = next_state
         return ({"protagonist": (state, a_p, reward, next_state, absorbing, self._last),

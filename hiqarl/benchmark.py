@@ -23,7 +23,8 @@ import torch
 from mushroom_rl.core import Agent
 
 from agents.locomotion_policy import LocomotionPolicy
-from agents.navigation_agents import build_adversary, build_protagonist
+from agents.navigation_agents import (adversary_for, build_adversary, build_protagonist,
+                                      protagonist_for)
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write_json
@@ -106,6 +107,14 @@ class Protocol:
 
 
 _VALIDATION = dataclasses.replace(BenchmarkConfig(), episodes=50, seed=VALIDATION_SEED)
+TWO_MOVING_ENV = dataclasses.replace(BENCHMARK_ENV, layout="benchmark_lanes", n_moving=2)
+"""Beyond the paper (section 6's future work, docs/many_obstacles.md): the benchmark room and
+rules with two moving boxes, each in a lane drawn per episode, under one shared adversary, and
+the benchmark's two static boxes."""
+TWO_MOVING_SEED = 30011
+"""The two-moving-box benchmark's episode seed (its own episodes)."""
+TWO_MOVING_VALIDATION_SEED = 40009
+"""The two-moving-box validation's episode seed: settings are chosen on these."""
 PROTOCOLS: dict[str, Protocol] = {
     "benchmark": Protocol("benchmark.json", BenchmarkConfig()),
     "benchmark-pool": Protocol("benchmark_pool.json", BenchmarkConfig(), POOL_ADVERSARY),
@@ -117,13 +126,20 @@ PROTOCOLS: dict[str, Protocol] = {
                                  dataclasses.replace(BenchmarkConfig(), greedy_blocker=True)),
     "validation-greedy": Protocol("validation_greedy.json",
                                   dataclasses.replace(_VALIDATION, greedy_blocker=True)),
+    "benchmark-two-moving": Protocol("benchmark_two_moving.json", BenchmarkConfig(
+        seed=TWO_MOVING_SEED, env=TWO_MOVING_ENV)),
+    "validation-two-moving": Protocol("validation_two_moving.json", dataclasses.replace(
+        _VALIDATION, seed=TWO_MOVING_VALIDATION_SEED, env=TWO_MOVING_ENV)),
 }
 """Each fixed-adversary protocol by name. ``benchmark`` is the paper's (section 5) with the
 first, shipped adversary (trained against the straight walker); ``benchmark-pool`` the same
 episodes against the adversary trained against a pool of protagonists (both are reported,
 docs/evaluation.md). The validation draws other episodes of the same room (settings are chosen
-on it); ``validation-still`` plays them with the box never moving."""
-OBSERVED_ENV_FIELDS = ("position_frame", "observe_walls", "history", "nav_hz")
+on it); ``validation-still`` plays them with the box never moving. ``benchmark-two-moving`` and
+``validation-two-moving`` (beyond the paper) put two moving boxes, both moved by the first
+adversary's policy, and two static boxes in the benchmark room (:data:`TWO_MOVING_ENV`)."""
+OBSERVED_ENV_FIELDS = ("position_frame", "observe_walls", "history", "nav_hz",
+                       "observed_obstacles", "observe_extent")
 """What a protagonist observes of its environment beyond the room: it is evaluated with its
 training run's values of these."""
 GAME_ENV_FIELDS = ("obstacle_speed",)
@@ -198,7 +214,9 @@ def check_same_game(adversary_folder: Path, env: NavigationEnvConfig, who: str) 
 def evaluate_protagonist(protagonist: Agent, adversary: Agent | None,
                          cfg: BenchmarkConfig = BenchmarkConfig()) -> list[dict[str, Any]]:
     """Each benchmark episode's outcome for one protagonist (``adversary``: None where the box
-    is scripted: ``cfg.still_obstacle``, a box that never moves, or ``cfg.greedy_blocker``)."""
+    is scripted: ``cfg.still_obstacle``, a box that never moves, or ``cfg.greedy_blocker``).
+    With several moving boxes, a single-box adversary's policy moves each of them
+    (:func:`agents.navigation_agents.adversary_for`)."""
     cfg.validate()
     torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
@@ -207,6 +225,8 @@ def evaluate_protagonist(protagonist: Agent, adversary: Agent | None,
     elif cfg.greedy_blocker:
         adversary = build_adversary(env, "greedy")
     require(adversary is not None, "a protocol with a moving box needs an adversary")
+    adversary = adversary_for(adversary, env)
+    protagonist = protagonist_for(protagonist, env)  # its temperature slot, in this room
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     protagonist.deterministic = cfg.deterministic

@@ -22,7 +22,11 @@ are skipped unless --force. The protocols (``--protocol``, :data:`hiqarl.benchma
 - ``benchmark-greedy``, ``validation-greedy``: the same episodes against the greedy blocker
   (:mod:`agents.greedy_blocker`: full speed towards the robot's y, Table 5's reward maximised
   one decision ahead; no training, any obstacle speed), into ``benchmark_greedy.json`` and
-  ``validation_greedy.json``.
+  ``validation_greedy.json``;
+- ``benchmark-two-moving``, ``validation-two-moving`` (beyond the paper, docs/many_obstacles.md):
+  the benchmark room with two moving boxes, both moved by the first benchmark adversary's
+  policy, and two static boxes, episodes of their own seeds, into ``benchmark_two_moving.json``
+  and ``validation_two_moving.json``.
 
 ``--adversary`` replaces a protocol's adversary. The calibration protagonists (the scripted
 straight walker and swerver, over the shipped gait) are played on the same episodes into

@@ -183,7 +183,8 @@ def test_every_preset_trains_with_the_lane_drawn_and_the_benchmark_keeps_its_roo
         assert cfg.env.layout == "training_lanes", name
     low, high = LAYOUTS["training_lanes"].moving_obstacle_x_range
     assert low < LAYOUTS["benchmark"].moving_obstacle_x < high
-    assert {p.cfg.env.layout for p in PROTOCOLS.values()} == {"benchmark"}
+    assert {p.cfg.env.layout for name, p in PROTOCOLS.items()
+            if "two-moving" not in name} == {"benchmark"}  # docs/many_obstacles.md: its own room
 
 
 def test_a_stored_environment_without_the_newer_fields_reads_as_it_ran():

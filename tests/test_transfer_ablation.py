@@ -130,7 +130,8 @@ def test_validation_protocol_end_to_end(tmp_path, capsys):
     stored = json.loads((run / "validation.json").read_text())
     assert stored["settings"]["seed"] == 10007 != BenchmarkConfig().seed
     assert stored["observation"] == {"position_frame": "start", "observe_walls": False,
-                                     "history": 3, "nav_hz": 10.0}
+                                     "history": 3, "nav_hz": 10.0, "observed_obstacles": 1,
+                                     "observe_extent": False}
     assert not (run / "benchmark.json").exists()
     capsys.readouterr()
     assert evaluate.main(base + ["--protocol", "validation"]) == 0
@@ -152,7 +153,8 @@ def test_validation_protocol_end_to_end(tmp_path, capsys):
     assert capsys.readouterr().err.strip() == (
         "error: unknown protocol 'test'; allowed: "
         "['benchmark', 'benchmark-pool', 'validation', 'validation-pool', 'validation-still', "
-        "'benchmark-greedy', 'validation-greedy']")
+        "'benchmark-greedy', 'validation-greedy', 'benchmark-two-moving', "
+        "'validation-two-moving']")
 
 
 def write_arm(root, name, frame, rates, train_success):
@@ -213,7 +215,8 @@ def test_ablation_table_refuses_bad_input(tmp_path, capsys):
     assert capsys.readouterr().err.strip() == (
         "error: unknown protocol 'exam'; allowed: "
         "['benchmark', 'benchmark-pool', 'validation', 'validation-pool', 'validation-still', "
-        "'benchmark-greedy', 'validation-greedy']")
+        "'benchmark-greedy', 'validation-greedy', 'benchmark-two-moving', "
+        "'validation-two-moving']")
     assert main(["--experiments", "nothing", "--runs-dir", str(tmp_path)]) == 2
     assert "is not a results folder of an experiment" in capsys.readouterr().err
 

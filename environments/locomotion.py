@@ -23,9 +23,10 @@ import numpy as np
 from mushroom_rl.core import Environment, MDPInfo
 from mushroom_rl.utils.spaces import Box
 
-from environments.go1_model import Go1Indices, build_go1_model
+from environments.go1_model import Go1Indices, Go1SimConfig, build_go1_model
 from environments.locomotion_config import CommandRange, LocomotionEnvConfig
 from environments.locomotion_rewards import TERMS, LocoState, reward_terms
+from foundation.errors import ConfigError, DivergenceError
 
 OBS_LAYOUT = (("joint_pos", 12), ("joint_vel", 12), ("lin_vel", 3), ("ang_vel", 3),
               ("gravity", 3), ("height", 1), ("contact", 4), ("air_time", 4), ("command", 3),
@@ -70,6 +71,51 @@ REWARD_TERM_NAMES = tuple(TERMS)
 """Column order of ``info["reward_terms"]``: the weighted terms of Table 3."""
 
 
+class UnstableSimulation(DivergenceError):
+    """MuJoCo warned while stepping (``mjData.warning``): the physics blew up."""
+
+
+WARNING_TEXT = {"mjWARN_INERTIA": "inertia matrix too close to singular",
+                "mjWARN_CONTACTFULL": "too many contacts",
+                "mjWARN_CNSTRFULL": "too many constraints",
+                "mjWARN_BADQPOS": "NaN, infinite or huge position",
+                "mjWARN_BADQVEL": "NaN, infinite or huge velocity",
+                "mjWARN_BADQACC": "NaN, infinite or huge acceleration",
+                "mjWARN_BADCTRL": "NaN, infinite or huge control"}
+"""What each of MuJoCo's warnings (``mjtWarning``) says."""
+
+
+def servo_stability(model: mujoco.MjModel) -> float:
+    """timestep * omega of the stiffest mode of the joint servos at the model's home pose:
+    omega^2 is the largest eigenvalue of K M^-1 over the actuated joints (K the position
+    actuators' stiffnesses, M the joint-space inertia with the trunk free). MuJoCo's Euler
+    integrator takes the actuators' stiffness explicitly (joint damping implicitly), and
+    explicit (symplectic) Euler of an oscillator is stable only for timestep * omega < 2."""
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_forward(model, data)
+    inertia = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, inertia)
+    dofs = model.jnt_dofadr[model.actuator_trnid[:, 0]]
+    root_k = np.sqrt(np.maximum(-model.actuator_biasprm[:, 1], 0.0))  # kp of each servo
+    block = np.linalg.inv(inertia)[np.ix_(dofs, dofs)]
+    omega2 = np.linalg.eigvalsh(root_k[:, None] * block * root_k[None, :]).max()
+    return float(model.opt.timestep * np.sqrt(max(omega2, 0.0)))
+
+
+def check_servo_stability(model: mujoco.MjModel, sim: Go1SimConfig) -> None:
+    """Refuse simulation options whose joint servos the integrator cannot follow
+    (:func:`servo_stability` >= 2): their joints chatter at their torque limits and the robot
+    falls at once, with no MuJoCo warning (the actuators' force limits keep the numbers finite)."""
+    ratio = servo_stability(model)
+    if ratio >= 2:
+        top = sim.kp * (2 / ratio) ** 2
+        raise ConfigError(f"sim.kp={sim.kp:g} with sim.timestep={sim.timestep:g} is unstable: the "
+                          f"joint servos' timestep * omega is {ratio:.3g}, explicit Euler needs "
+                          f"< 2; lower sim.kp below {top:.3g} or sim.timestep below "
+                          f"{sim.timestep * 2 / ratio:.3g}")
+
+
 class Go1Locomotion(Environment):
     """The Go1 velocity-tracking task of the paper's section 4.1 (Table 3 rewards)."""
 
@@ -86,12 +132,14 @@ class Go1Locomotion(Environment):
             raise ValueError(f"n_envs={n_envs} must be >= 1")
         self._model = build_go1_model(config.sim, edit=self._edit_spec)
         self.ix = Go1Indices.of(self._model)
+        check_servo_stability(self._model, config.sim)
         rand = config.randomization
         self.batch = mujoco.batch.Batch(self._model, nsim=self.n_envs,
                                         nthread=n_threads or min(default_threads(), self.n_envs))
         self._qpos, self._qvel = self.batch.bind("qpos"), self.batch.bind("qvel")
         self._ctrl, self._sensors = self.batch.bind("ctrl"), self.batch.bind("sensordata")
         self._actuator_force = self.batch.bind("actuator_force")
+        self._warnings = self.batch.warning[:, :, 1]  # live: MuJoCo's counts since each reset
         self._friction = self.batch.expand("geom_friction") if rand.randomize_friction else None
         self._mass = self.batch.expand("body_mass") if rand.randomize_mass else None
         self._nominal_mass = self._model.body_mass.copy()
@@ -289,9 +337,24 @@ class Go1Locomotion(Environment):
             self.n_envs, 12), self._act_low), self._act_high)
         self._ctrl[:] = self.ix.home_ctrl + self.cfg.sim.action_scale * action
         self.batch.step(nstep=self.cfg.sim.n_substeps)
+        if self._warnings.any():
+            self._refuse_warned()
         self._read()
         self.command_age += 1
         return action
+
+    def _refuse_warned(self) -> None:
+        """Raise :class:`UnstableSimulation` for the first environment MuJoCo warned in since
+        its reset. MuJoCo resets a simulation whose position, velocity or acceleration turned
+        NaN, infinite or huge and steps on, so without this the blow-up would pass as falls."""
+        env, kind = (int(i) for i in np.argwhere(self._warnings)[0])
+        name = mujoco.mjtWarning(kind).name
+        sim = self.cfg.sim
+        raise UnstableSimulation(
+            f"the simulation became unstable: MuJoCo warned {name} ({WARNING_TEXT.get(name, '')})"
+            f" in environment {env} of {self.n_envs}; check the simulation options "
+            f"(sim.timestep={sim.timestep:g}, sim.kp={sim.kp:g}, sim.kd={sim.kd:g}, "
+            f"sim.action_scale={sim.action_scale:g}): a smaller timestep or softer gains")
 
     def _proprioception_step(self, action: np.ndarray, reward_state: bool
                              ) -> tuple[np.ndarray, LocoState | None]:

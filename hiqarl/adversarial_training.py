@@ -24,6 +24,7 @@ from tqdm import tqdm
 from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_adversary, build_protagonist
 from agents.sac_config import SACConfig
+from environments.locomotion import UnstableSimulation
 from environments.navigation import Go1Navigation
 from environments.navigation_step import NavigationStep
 from environments.navigation_config import NavigationEnvConfig
@@ -236,6 +237,9 @@ class AdversarialTrainer:
             start = time.perf_counter()
             try:
                 records, spdl_info = self._iteration(core, curriculum)
+            except UnstableSimulation as err:  # MuJoCo's warnings: the physics blew up
+                raise DivergenceError(f"{self.run.path} diverged during iteration "
+                                      f"{iteration + 1}: {err}") from err
             except (ValueError, RuntimeError) as err:  # e.g. torch refusing a NaN distribution
                 bad = non_finite_policy(core)
                 if bad is None and "invalid values" not in str(err):
@@ -352,23 +356,75 @@ FINITE_COLUMNS = ("protagonist_return", "adversary_return", "protagonist_critic_
                   "adversary_entropy", "protagonist_beta", "adversary_alpha")
 """Log columns that must be finite numbers where they are logged."""
 
+VALUE_MARGIN = 10.0
+"""How many times r_max / (1 - gamma) a critic's values may reach before the run counts as
+diverged (:func:`value_limits`; the paper has no such check: chosen here). Healthy values are
+soft: the discounted rewards plus the entropy bonus alpha * H per decision, which upwards is at
+most alpha * log 2 per action dimension (a tanh policy spread evenly over its range), and
+downwards large only where alpha is small (a learned temperature falls with the entropy, the
+curriculum's draws move towards 1e-3). Ten times leaves room for that bonus at temperatures up
+to several times the curriculum's start; a diverged critic's finite values lie orders of
+magnitude beyond (tests/test_training_diagnostics.py checks the committed logs against it)."""
+
+
+def reward_bounds(env: NavigationEnvConfig) -> dict[str, float]:
+    """The largest |reward| per decision (navigation step) that ``env``'s reward scales allow,
+    by role: for the protagonist every Table 4 term at its extreme at once (the trunk at the
+    command range's top speed towards the target, facing it, at the target, touching the box
+    and a wall, stalled; faster moments of the trunk, a push or a fall, are inside
+    :data:`VALUE_MARGIN`), for the adversary Table 5's term at its maximum 1."""
+    s, c = env.scales, env.commands
+    speed = math.hypot(max(map(abs, c.vx)), max(map(abs, c.vy)))
+    protagonist = (abs(s.moving_to_target) * speed + abs(s.heading) + abs(s.reach_target)
+                   + abs(s.collision) * (abs(env.obstacle_penalty) + abs(env.wall_penalty))
+                   + abs(s.stall))
+    return {"protagonist": protagonist, "adversary": abs(s.adversary_tracking)}
+
+
+def value_limits(env: NavigationEnvConfig) -> dict[str, float]:
+    """The largest |Q| of each role's critic that a healthy run of ``env`` reaches:
+    :data:`VALUE_MARGIN` times r_max / (1 - gamma), r_max of :func:`reward_bounds`, gamma per
+    decision (none for gamma 1: the critics bootstrap past the episode's end)."""
+    return {role: math.inf if env.gamma >= 1 else VALUE_MARGIN * r / (1 - env.gamma)
+            for role, r in reward_bounds(env).items()}
+
+
+def beyond_rewards(row: dict[str, Any], limits: dict[str, float]) -> str | None:
+    """The first logged loss of a learner beyond what its rewards allow (``limits``:
+    :func:`value_limits`), described, or None. Values and targets within +-q give a squared
+    TD error, the critic loss, of at most (2 q)^2; the actor loss, E[alpha log pi - min Q],
+    carries the critics' values at the policy's actions."""
+    for role, q in limits.items():
+        for column, limit in ((f"{role}_critic_loss", (2 * q) ** 2),
+                              (f"{role}_actor_loss", q)):
+            value = row.get(column)
+            if isinstance(value, float) and abs(value) > limit:
+                return (f"{column} = {value:.4g} is beyond what the rewards allow (|Q| <= "
+                        f"{VALUE_MARGIN:g} r_max / (1 - gamma) = {q:.4g}, so |{column}| <= "
+                        f"{limit:.4g})")
+    return None
+
 
 def check_finite(run: Path, iteration: int, row: dict[str, Any], core: TwoAgentCore) -> None:
     """Stop a diverged run: a logged loss, return, entropy or temperature, a policy parameter or
-    the last observation that is NaN or infinite raises DivergenceError naming the run, the
-    iteration and the quantity (the run is never marked done)."""
-    def fail(quantity: str) -> None:
-        raise DivergenceError(f"{run} diverged at iteration {iteration}: {quantity} is not "
-                              "finite; lower the learning rates or check the inputs")
+    the last observation that is NaN or infinite, or a learner's loss beyond what the rewards
+    of the run's environment allow (:func:`beyond_rewards`), raises DivergenceError naming the
+    run, the iteration and the quantity (the run is never marked done)."""
+    def fail(what: str) -> None:
+        raise DivergenceError(f"{run} diverged at iteration {iteration}: {what}; lower the "
+                              "learning rates or check the inputs")
     for column in FINITE_COLUMNS:
         value = row.get(column)
         if isinstance(value, float) and not math.isfinite(value):
-            fail(f"{column} = {value}")
+            fail(f"{column} = {value} is not finite")
     bad = non_finite_policy(core)  # the critics show in their logged losses
     if bad is not None:
-        fail(f"a parameter of the {bad}'s policy")
+        fail(f"a parameter of the {bad}'s policy is not finite")
     if not np.all(np.isfinite(core._state)):
-        fail("the observation")
+        fail("the observation is not finite")
+    beyond = beyond_rewards(row, value_limits(core.mdp.nav_cfg))
+    if beyond is not None:
+        fail(beyond)
 
 
 def non_finite_policy(core: TwoAgentCore) -> str | None:

@@ -20,7 +20,7 @@ from tqdm import tqdm
 
 from agents.locomotion_policy import export_policy
 from agents.ppo import PPOConfig, build_ppo_agent
-from environments.locomotion import REWARD_TERM_NAMES, Go1Locomotion
+from environments.locomotion import REWARD_TERM_NAMES, Go1Locomotion, UnstableSimulation
 from environments.locomotion_config import LocomotionEnvConfig
 from foundation.checkpoint import load_checkpoint, save_checkpoint
 from foundation.errors import CheckpointError, DivergenceError
@@ -155,10 +155,16 @@ class LocomotionTrainer:
         while iteration < cfg.n_iterations:
             t0 = time.perf_counter()
             env.env_steps = env_steps
-            torch.set_num_threads(1)
-            dataset, info = core.collect(cfg.steps_per_env)
-            torch.set_num_threads(fit_threads)
-            agent.fit(dataset, **info)
+            try:
+                torch.set_num_threads(1)
+                dataset, info = core.collect(cfg.steps_per_env)
+                torch.set_num_threads(fit_threads)
+                agent.fit(dataset, **info)
+            except (ValueError, RuntimeError) as err:
+                diverged = self._divergence_in(iteration + 1, agent, err)
+                if diverged is None:
+                    raise
+                raise diverged from err
             iteration += 1
             env_steps += cfg.batch_size
             dt = time.perf_counter() - t0
@@ -182,6 +188,23 @@ class LocomotionTrainer:
         summary = {"iterations": iteration, "env_steps": env_steps, "train_wall_s": wall}
         self.run.mark_done(summary)
         return summary
+
+    def _divergence_in(self, iteration: int, agent, err: Exception) -> DivergenceError | None:
+        """The DivergenceError that ``err``, raised while collecting or fitting ``iteration``,
+        stands for (None where it is no divergence): MuJoCo's warnings of a blown-up
+        simulation (:class:`UnstableSimulation`), or torch refusing a distribution whose
+        parameters are not finite (a policy parameter, or its standard deviation overflowing)."""
+        if isinstance(err, UnstableSimulation):
+            what = str(err)
+        elif not np.all(np.isfinite(agent.policy.get_weights())):
+            what = "a policy parameter is not finite"
+        elif "invalid values" in str(err):
+            what = ("a policy's output is not finite (torch: " + str(err).splitlines()[0][:80]
+                    + ")")
+        else:
+            return None
+        return DivergenceError(f"{self.run_dir} diverged during iteration {iteration}: {what}; "
+                               "lower the learning rates or check the inputs")
 
     def _checkpoint(self, agent, env, core, iteration, env_steps, wall) -> None:
         save_checkpoint(self.ckpt_path, {"ppo": agent}, {

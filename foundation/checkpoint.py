@@ -82,15 +82,48 @@ def load_checkpoint(path: str | os.PathLike, restore_rng: bool = True
     try:
         with open(path, "rb") as fh:
             payload = pickle.load(fh)
-        agents = {name: agent_from_bytes(blob) for name, blob in payload["agents"].items()}
-        state = payload["state"]
+        shape = _not_a_checkpoint(payload)
+        if shape:
+            raise CheckpointError(f"checkpoint {path} is not a hiqarl checkpoint: {shape}")
+        agents = _Contents(path, "agent", {name: agent_from_bytes(blob)
+                                           for name, blob in payload["agents"].items()})
+        state = _Contents(path, "state entry", payload["state"])
+        if restore_rng:
+            set_rng_state(payload["rng"])
     except (pickle.UnpicklingError, EOFError, KeyError, zipfile.BadZipFile, ValueError,
-            AttributeError, TypeError, io.UnsupportedOperation) as err:
+            AttributeError, TypeError, IndexError, io.UnsupportedOperation) as err:
         raise CheckpointError(f"checkpoint {path} is corrupt or not a hiqarl checkpoint: "
                               f"{type(err).__name__}: {err}") from err
-    if restore_rng:
-        set_rng_state(payload["rng"])
     return agents, state
+
+
+def _not_a_checkpoint(payload: Any) -> str:
+    """What keeps an unpickled ``payload`` from being one :func:`save_checkpoint` wrote, or ''."""
+    if not isinstance(payload, dict):
+        return f"it holds a {type(payload).__name__}, not a dict"
+    if not isinstance(payload.get("agents"), dict) or not payload["agents"]:
+        return "it holds no agents"
+    if not all(isinstance(blob, bytes) for blob in payload["agents"].values()):
+        return "its agents are not saved agents"
+    if not isinstance(payload.get("state"), dict):
+        return "it holds no trainer state"
+    rng = payload.get("rng")
+    if not (isinstance(rng, dict) and {"torch", "numpy", "python"} <= set(rng)):
+        return "it holds no random-generator state"
+    return ""
+
+
+class _Contents(dict):
+    """A checkpoint's agents or state: a name it lacks raises CheckpointError naming the file
+    (a checkpoint of another kind of run), not KeyError."""
+
+    def __init__(self, path: Path, what: str, items: dict):
+        super().__init__(items)
+        self._path, self._what = path, what
+
+    def __missing__(self, key: str):
+        raise CheckpointError(f"checkpoint {self._path} holds no {self._what} {key!r} (it holds "
+                              f"{sorted(self)}): it is not a checkpoint of this run")
 
 
 def save_agent(path: str | os.PathLike, agent: Agent) -> None:

@@ -188,12 +188,17 @@ class RunFolder:
         ``iteration``, one each: a log that lacks some is refused as a damaged run folder."""
         rows = []
         if self.log.exists():
-            with open(self.log, newline="") as fh:
-                for r in csv.DictReader(fh):
-                    complete = None not in r and None not in r.values() and \
-                        r["iteration"].isdigit()
-                    if complete and int(r["iteration"]) <= iteration:
-                        rows.append(r)
+            try:
+                with open(self.log, newline="") as fh:
+                    for r in csv.DictReader(fh):
+                        complete = None not in r and None not in r.values() and \
+                            (r.get("iteration") or "").isdigit()
+                        if complete and int(r["iteration"]) <= iteration:
+                            rows.append(r)
+            except (UnicodeDecodeError, csv.Error) as err:
+                raise CheckpointError(f"{self.log} is not a CSV log ({type(err).__name__}: "
+                                      f"{err}): the run folder is damaged; restore its log or "
+                                      "start the run in a new folder") from None
         found = [int(r["iteration"]) for r in rows]
         if found != list(range(1, iteration + 1)):
             shown = (f"{found[0]}-{found[-1]} ({len(found)} rows)" if found else "none")

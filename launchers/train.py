@@ -6,8 +6,9 @@
 Writes results/runs/<experiment>/<method>/seed-<n>/ (config.json, run_info.json with the git
 commit and package versions, log.csv, checkpoint.pkl, done.json); the experiment defaults to the
 preset's name. Rerunning resumes an interrupted run and skips a finished one. Bad input (an
-unknown method or key, a negative seed, a run folder of another config) is refused before
-anything is written.
+unknown method or key, a negative seed, a run folder of another config, no Menagerie model,
+unstable simulation options, a missing or damaged locomotion policy) is refused before anything
+is written.
 """
 from __future__ import annotations
 
@@ -15,7 +16,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from agents.locomotion_policy import LocomotionPolicy
+from environments.navigation import Go1Navigation
 from foundation.config import parse_seed
+from foundation.errors import HiqarlError
 from foundation.paths import RUNS_DIR
 from hiqarl.adversarial_training import PRESETS, trainer_for
 from hiqarl.command_arguments import reports_refusals
@@ -38,9 +42,15 @@ def main(argv: list[str] | None = None) -> int:
                           args.experiment, args.runs_dir)
     if trainer.finished:
         print(f"{trainer.run.path} is finished; nothing to do")
+    else:  # the Menagerie model, the simulation options and the gait, before the run folder
+        cfg = trainer.cfg
+        env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
+        LocomotionPolicy.load(cfg.locomotion_path).check_compatible(env.cfg.sim, cfg.env.commands)
     command = ["python", "launchers/train.py"] + (argv if argv is not None else sys.argv[1:])
     try:
         summary = trainer.train(quiet=args.quiet, command=command)
+    except HiqarlError:
+        raise
     except OSError as err:  # a read-only or full disk, a folder that vanished
         print(f"error: cannot write the run folder {trainer.run.path}: {err}", file=sys.stderr)
         return 2

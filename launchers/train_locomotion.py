@@ -5,6 +5,8 @@
 
 Writes results/runs/locomotion/ppo/seed-<n>/ (config.json, run_info.json, log.csv,
 checkpoint.pkl, policy/). Rerunning the same command resumes a killed run and skips a finished one.
+Bad input (an unknown key, a seed that is not a non-negative integer, no Menagerie model, unstable
+simulation options) is refused in one line before anything is written.
 """
 from __future__ import annotations
 
@@ -14,7 +16,9 @@ import shutil
 import sys
 from pathlib import Path
 
-from foundation.config import ConfigError, override, parse_overrides
+from environments.locomotion import Go1Locomotion
+from foundation.config import override, parse_overrides, parse_seed
+from foundation.errors import HiqarlError
 from foundation.paths import REPO_ROOT
 from hiqarl.command_arguments import reports_refusals
 from hiqarl.locomotion_training import (
@@ -29,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", default="quick", help=f"preset: {sorted(PRESETS)}")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", default="0", help="a non-negative integer")
     parser.add_argument("--run-dir", type=Path, default=None)
     parser.add_argument("--export", type=Path, default=None,
                         help="copy the finished policy folder here (with the command)")
@@ -42,27 +46,39 @@ def build_parser() -> argparse.ArgumentParser:
 
 def resolve_config(args: argparse.Namespace) -> LocomotionTrainConfig:
     """The experiment config that parsed arguments ask for; bad values raise ConfigError."""
-    if args.seed < 0:
-        raise ConfigError(f"--seed {args.seed} must be a non-negative integer")
-    return override(preset(args.config), {**parse_overrides(args.overrides), "seed": args.seed})
+    return override(preset(args.config), {**parse_overrides(args.overrides),
+                                          "seed": parse_seed(str(args.seed))})
 
 
 @reports_refusals
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     cfg = resolve_config(args)
-    run_dir = args.run_dir or REPO_ROOT / "results" / "runs" / "locomotion" / "ppo" / f"seed-{args.seed}"
+    run_dir = args.run_dir or REPO_ROOT / "results" / "runs" / "locomotion" / "ppo" / f"seed-{cfg.seed}"
+    if args.extend or not (Path(run_dir) / "done.json").exists():
+        # the Menagerie model and the simulation options, before the run folder is created
+        Go1Locomotion(cfg.env, n_envs=1, seed=cfg.seed)
     trainer = LocomotionTrainer(cfg, run_dir, extend=args.extend)
     command = ["python", "launchers/train_locomotion.py"] + (argv if argv is not None else sys.argv[1:])
     if trainer.finished:
         print(f"{run_dir} is finished; nothing to do")
-    summary = trainer.train(quiet=args.quiet, command=command)
+    try:
+        summary = trainer.train(quiet=args.quiet, command=command)
+    except HiqarlError:
+        raise
+    except OSError as err:  # a read-only or full disk, a folder that vanished
+        print(f"error: cannot write the run folder {run_dir}: {err}", file=sys.stderr)
+        return 2
     print(f"done: {summary}")
     if args.export:
-        shutil.copytree(run_dir / "policy", args.export, dirs_exist_ok=True)
-        for name in ("config.json", "run_info.json"):
-            shutil.copyfile(run_dir / name, args.export / f"train_{name}")
-        (args.export / "COMMAND").write_text(" ".join(shlex.quote(c) for c in command) + "\n")
+        try:
+            shutil.copytree(run_dir / "policy", args.export, dirs_exist_ok=True)
+            for name in ("config.json", "run_info.json"):
+                shutil.copyfile(run_dir / name, args.export / f"train_{name}")
+            (args.export / "COMMAND").write_text(" ".join(shlex.quote(c) for c in command) + "\n")
+        except OSError as err:
+            print(f"error: cannot export the policy to {args.export}: {err}", file=sys.stderr)
+            return 2
         print(f"exported the policy to {args.export}")
     return 0
 

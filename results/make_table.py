@@ -18,6 +18,8 @@ results only.
 """
 from __future__ import annotations
 
+import contextlib
+import io
 import sys
 from pathlib import Path
 
@@ -154,15 +156,21 @@ def latex(rows: dict[str, dict], protocol: str = "benchmark") -> str:
 
 def main(argv: list[str] | None = None) -> int:
     group, experiment, out = experiment_arguments(__doc__, argv)
+    left_out = io.StringIO()  # run_folders names the unfinished runs it leaves out
     try:
-        folders = run_folders(group)
+        with contextlib.redirect_stderr(left_out):
+            folders = run_folders(group)
         tables = {protocol: summarise(group, file, NESTED_SETTINGS)
                   for protocol, file in protocol_files().items() if evaluated(folders, file)}
         if not tables:
-            raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)")
-    except StoredRunsError as err:
+            unfinished = len(left_out.getvalue().splitlines())
+            raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)"
+                                  + (f"; {unfinished} unfinished run(s) (no done.json) left out"
+                                     if unfinished else ""))
+    except StoredRunsError as err:  # one line, the runs left out counted in it
         print(f"error: {err}", file=sys.stderr)
         return 2
+    sys.stderr.write(left_out.getvalue())
     for protocol, rows in tables.items():
         stem = table_stem(protocol)
         atomic_write_text(out / f"{stem}.md", markdown(rows, experiment, protocol))

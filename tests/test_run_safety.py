@@ -112,8 +112,8 @@ def test_a_diverging_run_stops_naming_the_iteration_and_is_not_marked_done(
                        *overrides]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     # caught after the iteration (a logged quantity) or within it (torch refusing a NaN policy)
-    assert len(err) == 1 and re.search(r"diverged (at|during) iteration \d+: .+ is not finite",
-                                       err[0])
+    assert len(err) == 1 and re.search(r"diverged (at|during) iteration \d+: .+ (is not finite|"
+                                       r"is beyond what the rewards allow)", err[0])
     assert not (tmp_path / "quick" / "rarl" / "seed-0" / "done.json").exists()
 
 
@@ -280,3 +280,185 @@ def test_a_diverging_locomotion_run_stops(tmp_path, monkeypatch):
     log = tmp_path / "log.csv"
     assert not (tmp_path / "done.json").exists()
     assert not log.exists() or len(log.read_text().splitlines()) <= 1  # no row of iteration 1
+
+
+TINY_LOCOMOTION = ["--quiet", "n_envs=8", "steps_per_env=16", "total_env_steps=128"]
+"""One iteration of 8 environments x 16 steps (two PPO minibatches of 64)."""
+
+
+def one_error_line(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+def test_a_navigation_run_whose_values_leave_what_the_rewards_allow_stops(
+        locomotion_dir, tmp_path, capsys):
+    """Learning rates of 1e3 give finite garbage at once: the protagonist's critic loss beyond
+    (2 * 10 * 36.39 / 0.01)^2 = 5.3e9, Table 4's bound, in the first iteration."""
+    from launchers import train
+    from conftest import TINY_SAC
+    overrides = [f"locomotion_policy={locomotion_dir}", "iterations=2", "env.episode_s=0.4",
+                 "schedule.temperatures_per_iteration=2", "schedule.fit_every=1"] + [
+        f"{a}.{k}={v}" for a in ("protagonist", "adversary")
+        for k, v in {**TINY_SAC, "actor_lr": 1e3, "critic_lr": 1e3, "lr_alpha": 1e3}.items()]
+    assert train.main(["--method", "rarl", "--runs-dir", str(tmp_path), "--quiet",
+                       *overrides]) == 2
+    line = one_error_line(capsys)
+    assert re.search(r"diverged at iteration 1: \w+_(critic|actor)_loss = \S+ is beyond what the "
+                     r"rewards allow \(\|Q\| <= 10 r_max / \(1 - gamma\) = (3\.639e\+04|1000), ",
+                     line), line
+    run = tmp_path / "quick" / "rarl" / "seed-0"
+    assert not (run / "done.json").exists() and not (run / "log.csv").exists()
+
+
+def test_a_locomotion_policy_whose_std_overflows_stops_in_one_line(tmp_path, capsys):
+    """ppo.actor_lr=1e3: the first gradient step sends the log-std to where exp overflows and
+    torch refuses Normal(scale=inf) inside the fit, before any row is logged."""
+    from launchers import train_locomotion
+    run = tmp_path / "run"
+    assert train_locomotion.main(["--run-dir", str(run), *TINY_LOCOMOTION,
+                                  "ppo.actor_lr=1e3"]) == 2
+    line = one_error_line(capsys)
+    assert f"{run} diverged during iteration 1: a policy" in line and "not finite" in line
+    assert not (run / "done.json").exists() and not (run / "log.csv").exists()
+
+
+def test_unstable_simulation_options_are_refused_before_anything_is_written(tmp_path, capsys):
+    """kp 1e6 at a 0.02-s step: timestep * omega = 0.02 * sqrt(1e6 * 73.7) = 172 >> 2, where
+    explicit Euler diverges (the force limits keep it finite, so MuJoCo never warns); the
+    default kp 35 at 0.004 s gives 0.2."""
+    from launchers import train_locomotion
+    from environments.locomotion import Go1Locomotion, servo_stability
+    run = tmp_path / "run"
+    assert train_locomotion.main(["--run-dir", str(run), *TINY_LOCOMOTION, "env.sim.kp=1e6",
+                                  "env.sim.timestep=0.02"]) == 2
+    line = one_error_line(capsys)
+    assert "sim.kp=1e+06 with sim.timestep=0.02 is unstable: the joint servos' timestep * omega " \
+           "is 172, explicit Euler needs < 2; lower sim.kp below 136" in line
+    assert not run.exists()
+    assert servo_stability(Go1Locomotion(n_envs=1)._model) == pytest.approx(0.203, abs=1e-3)
+
+
+def test_mujoco_warnings_stop_the_run_naming_the_warning_and_the_settings(tmp_path, capsys):
+    """A push of up to 1e11 m/s every control step: MuJoCo finds a velocity beyond its 1e10,
+    resets that simulation and warns (mjWARN_BADQVEL); a NaN action is a bad control."""
+    import numpy as np
+    from environments.locomotion import Go1Locomotion, UnstableSimulation
+    from launchers import train_locomotion
+    run = tmp_path / "run"
+    assert train_locomotion.main(["--run-dir", str(run), *TINY_LOCOMOTION,
+                                  "env.randomization.push_velocity=1e11",
+                                  "env.randomization.push_interval_s=0.02"]) == 2
+    line = one_error_line(capsys)
+    assert f"{run} diverged during iteration 1: the simulation became unstable: MuJoCo warned " \
+           "mjWARN_BADQVEL (NaN, infinite or huge velocity) in environment" in line
+    assert "check the simulation options (sim.timestep=0.004, sim.kp=35" in line
+    assert not (run / "done.json").exists()
+    env = Go1Locomotion(n_envs=2)
+    action = np.zeros((2, 12))
+    env.step_all(action)  # a healthy step warns nothing
+    action[1, 3] = np.nan
+    with pytest.raises(UnstableSimulation, match="mjWARN_BADCTRL .* in environment 1 of 2"):
+        env.step_all(action)
+    env.reset_all()  # a reset clears MuJoCo's counts
+    env.step_all(np.zeros((2, 12)))
+
+
+def test_a_checkpoint_of_the_wrong_shape_or_kind_is_one_line(tmp_path, capsys, locomotion_dir):
+    import pickle
+    from agents.learners import build_sac
+    from agents.sac_config import SACConfig
+    from foundation.checkpoint import load_checkpoint, save_checkpoint
+    from foundation.errors import CheckpointError
+    from launchers import train
+    from mushroom_rl.core import MDPInfo
+    from mushroom_rl.utils.spaces import Box
+    run = tmp_path / "quick" / "rarl" / "seed-0"
+    run.mkdir(parents=True)
+    with open(run / "checkpoint.pkl", "wb") as fh:
+        pickle.dump({"agents": {}, "state": {}, "rng": None}, fh)
+    assert train.main(["--method", "rarl", "--runs-dir", str(tmp_path), "--quiet",
+                       f"locomotion_policy={locomotion_dir}", "iterations=1",
+                       "env.episode_s=0.4"]) == 2
+    assert one_error_line(capsys).endswith("is not a hiqarl checkpoint: it holds no agents")
+    info = MDPInfo(Box(-1, 1, (3,)), Box(-1, 1, (1,)), 0.9, 10)
+    agent = build_sac(info, SACConfig(hidden=(8,), batch_size=4, initial_replay_size=10,
+                                      compile=False))
+    save_checkpoint(tmp_path / "other.pkl", {"protagonist": agent}, {"iteration": 3})
+    agents, state = load_checkpoint(tmp_path / "other.pkl")
+    assert state["iteration"] == 3 and state.get("env") is None
+    with pytest.raises(CheckpointError,
+                       match=r"holds no agent 'ppo' \(it holds \['protagonist'\]\)"):
+        agents["ppo"]
+    with pytest.raises(CheckpointError, match="holds no state entry 'env_steps'"):
+        state["env_steps"]
+
+
+def test_a_log_of_random_bytes_is_a_damaged_run_folder(tmp_path):
+    from foundation.errors import CheckpointError
+    run = RunFolder(tmp_path, {}, ["iteration", "a"])
+    run.log.write_bytes(bytes(range(128, 256)) * 3)  # not UTF-8
+    with pytest.raises(CheckpointError, match="log.csv is not a CSV log \\(UnicodeDecodeError"):
+        run.truncate_log(1)
+    run.log.write_text("\x01\x02,x\n3,4\n")  # UTF-8, but no iteration column
+    with pytest.raises(CheckpointError, match="holds iterations none"):
+        run.truncate_log(1)
+
+
+def test_a_full_disk_while_exporting_the_policy_is_one_line(tmp_path, capsys, monkeypatch):
+    import errno
+    import shutil
+    from launchers import train_locomotion
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    run = tmp_path / "run"
+    monkeypatch.setattr("hiqarl.locomotion_training.export_policy", full)
+    assert train_locomotion.main(["--run-dir", str(run), *TINY_LOCOMOTION]) == 2
+    assert one_error_line(capsys) == f"error: cannot write the run folder {run}: [Errno 28] No " \
+                                     "space left on device"
+    assert not (run / "done.json").exists()
+    monkeypatch.undo()
+    (run / "done.json").write_text("{}")  # a finished run: only the copy remains
+    monkeypatch.setattr(shutil, "copytree", full)
+    assert train_locomotion.main(["--run-dir", str(run), *TINY_LOCOMOTION, "--export",
+                                  str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err.strip() == (f"error: cannot export the policy to {tmp_path}"
+                                               "/out: [Errno 28] No space left on device")
+
+
+def test_refused_runs_create_no_folder(tmp_path, capsys, monkeypatch, locomotion_dir):
+    from launchers import train, train_locomotion
+    monkeypatch.setenv("MENAGERIE_ROOT", str(tmp_path / "nowhere"))
+    monkeypatch.setattr("mujoco_menagerie.get", lambda *a, **k: (_ for _ in ()).throw(
+        OSError("no internet")), raising=False)
+    runs = tmp_path / "runs"
+    assert train.main(["--method", "rarl", "--runs-dir", str(runs), "--quiet"]) == 2
+    assert "cannot load the Menagerie 'unitree_go1' model" in one_error_line(capsys)
+    assert train_locomotion.main(["--run-dir", str(runs / "loco"), *TINY_LOCOMOTION]) == 2
+    assert "cannot load the Menagerie 'unitree_go1' model" in one_error_line(capsys)
+    assert not runs.exists()
+    monkeypatch.undo()
+    import shutil
+    damaged = tmp_path / "damaged"
+    shutil.copytree(locomotion_dir, damaged)
+    (damaged / "policy.msh").write_bytes(b"PK\x03\x04 half a zip")
+    assert train.main(["--method", "rarl", "--runs-dir", str(runs), "--quiet",
+                       f"locomotion_policy={damaged}"]) == 2
+    assert "policy.msh is corrupt or not a MushroomRL agent" in one_error_line(capsys)
+    assert not runs.exists()
+
+
+def test_a_seed_that_is_no_integer_and_a_table_of_unfinished_runs_are_one_line(tmp_path, capsys):
+    import runpy
+    from launchers import train_locomotion
+    make_table = runpy.run_path(str(REPO_ROOT / "results" / "make_table.py"), run_name="x")
+    assert train_locomotion.main(["--seed", "abc", "--run-dir", str(tmp_path / "run")]) == 2
+    assert one_error_line(capsys) == "error: seed 'abc' is not a non-negative integer"
+    for method, seed in (("rarl", 0), ("static", 1)):
+        (tmp_path / "e" / method / f"seed-{seed}").mkdir(parents=True)
+    assert make_table["main"](["--experiment", "e", "--runs-dir", str(tmp_path)]) == 2
+    assert one_error_line(capsys) == (f"error: {tmp_path / 'e'} holds no evaluated runs (run "
+                                      "launchers/evaluate.py); 2 unfinished run(s) (no "
+                                      "done.json) left out")

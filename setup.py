@@ -26,6 +26,12 @@ setup(
         "tqdm>=4.60",
         "submitit>=1.5",
     ],
-    extras_require={"test": ["pytest>=7"]},
+    extras_require={
+        # rliable's aggregates for the tables (hiqarl/success_statistics.py); it brings pandas,
+        # statsmodels, arch and seaborn, which nothing else in the package imports
+        "stats": ["rliable>=1.2"],
+        # Stable-Baselines3 trains on the Gymnasium tasks in tests/test_stable_baselines3.py
+        "test": ["pytest>=7", "rliable>=1.2", "stable-baselines3>=2.4"],
+    },
     entry_points={"console_scripts": ["hiqarl = launchers.cli:main"]},
 )

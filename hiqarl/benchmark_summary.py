@@ -20,8 +20,9 @@ from hiqarl.benchmark import BenchmarkConfig
 from hiqarl.stored_runs import (calibration_results, comparable_settings, read_benchmark,
                                  run_folders)
 from hiqarl.success_statistics import (interquartile_mean, permutation_test,
-                                       probability_of_improvement, stratified_bootstrap_interval,
-                                       t_interval, welch_test, wilson_interval)
+                                       probability_of_improvement, rliable_metrics,
+                                       stratified_bootstrap_interval, t_interval, welch_test,
+                                       wilson_interval)
 
 PAPER = {"static": (0.0, 0.0), "random": (0.0, 0.0), "rarl": (0.13, 0.01), "hiqarl": (0.39, 0.09)}
 """The paper's robustness over 10 seeds, mean and +- (printed with a '%' sign; read as fractions)."""
@@ -129,7 +130,9 @@ def summarise(group: Path, file: str = "benchmark.json",
     """Per method, the stored evaluations (``file``: the benchmark's or the validation's) of
     the experiment's runs, with their statistics, the calibration rows and cross-play. Runs
     evaluated under different settings are refused (:func:`check_shared_settings`; ``nested``:
-    the configs of settings' other parts, as :func:`comparable_settings` takes them)."""
+    the configs of settings' other parts, as :func:`comparable_settings` takes them). Without
+    rliable (the ``stats`` extra) it refuses before reading anything."""
+    rliable_metrics()
     rows, folders = {}, run_folders(group)
     stored = {method: [(run, b) for run in runs if (b := read_benchmark(run, file)) is not None]
               for method, runs in folders.items()}

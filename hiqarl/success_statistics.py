@@ -1,6 +1,6 @@
 """Statistics of success rates over training seeds: the seed is the unit of every interval and test.
 
-All computed with scipy:
+Computed with scipy, and rliable for its aggregates:
 
 * :func:`t_interval`: Student's t interval of the mean over seeds;
 * :func:`stratified_bootstrap_interval`: percentile bootstrap of the mean of per-stratum means,
@@ -10,14 +10,17 @@ All computed with scipy:
 * :func:`wilson_interval`: one seed's success rate over its episodes (``binomtest``'s Wilson
   interval);
 * :func:`welch_test` and :func:`permutation_test`: a method against another over seeds;
-* :func:`interquartile_mean` and :func:`probability_of_improvement`: rliable's aggregate
-  (Agarwal et al., 2021: ``scipy.stats.trim_mean`` at 25 %, and the Mann-Whitney U statistic
-  over n x m seed pairs), computed with scipy the way rliable computes them.
+* :func:`interquartile_mean` and :func:`probability_of_improvement`: rliable's aggregates
+  (Agarwal et al., 2021; ``rliable.metrics``), the seeds as its runs of one task. rliable comes
+  with the ``stats`` extra (``pip install -e ".[stats]"``; the ``test`` extra includes it):
+  its dependencies (pandas, statsmodels, arch, seaborn) serve nothing else in the package.
 """
 from __future__ import annotations
 
 import numpy as np
 from scipy import stats
+
+from foundation.errors import HiqarlError
 
 LEVEL = 0.95
 """Confidence level of every interval."""
@@ -84,12 +87,31 @@ def permutation_test(a, b, resamples: int = 100_000, seed: int = 0) -> float:
     return float(result.pvalue)
 
 
+class StatsExtraMissing(HiqarlError, ImportError):
+    """rliable, which the tables' aggregates come from, is not installed."""
+
+
+def rliable_metrics():
+    """The module ``rliable.metrics``; :class:`StatsExtraMissing` where rliable is absent."""
+    try:
+        from rliable import metrics
+    except ImportError as err:
+        raise StatsExtraMissing(
+            "the interquartile mean and the probability of improvement come from rliable, "
+            f"which is not installed ({err}): install the stats extra "
+            "(pip install -e \".[stats]\" in the clone)") from None
+    return metrics
+
+
 def interquartile_mean(values) -> float:
-    """The mean of the middle 50 % of ``values`` (rliable's IQM)."""
-    return float(stats.trim_mean(_values(values), 0.25))
+    """The mean of the middle 50 % of ``values`` (``rliable.metrics.aggregate_iqm``: a 25 %
+    trimmed mean, which trims nothing below four values)."""
+    return float(rliable_metrics().aggregate_iqm(_values(values)[:, None]))
 
 
 def probability_of_improvement(a, b) -> float:
-    """P(X > Y) + P(X = Y) / 2 for a seed X of ``a`` and a seed Y of ``b`` (rliable's)."""
+    """P(X > Y) + P(X = Y) / 2 for a seed X of ``a`` and a seed Y of ``b``
+    (``rliable.metrics.probability_of_improvement``: the Mann-Whitney U statistic over the
+    n x m seed pairs)."""
     a, b = _values(a), _values(b)
-    return float(stats.mannwhitneyu(a, b, alternative="greater").statistic / (a.size * b.size))
+    return float(rliable_metrics().probability_of_improvement(a[:, None], b[:, None]))

@@ -32,7 +32,7 @@ from hiqarl.adversarial_training import AdversarialTrainConfig
 from hiqarl.benchmark import PROTOCOLS
 from hiqarl.benchmark_summary import COLLISIONS, SWITCH_WINDOW_S, ci_text, summarise
 from hiqarl.stored_runs import CALIBRATION_LABELS, LABELS, METHOD_ORDER, read_log, run_folders
-from hiqarl.success_statistics import permutation_test, welch_test
+from hiqarl.success_statistics import StatsExtraMissing, permutation_test, welch_test
 
 LAST_ITERATIONS = 10
 """Training success is the mean online success rate of each run's last iterations."""
@@ -167,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"unknown protocol {args.protocol!r}; allowed: {list(PROTOCOLS)}")
         table = ablation([args.runs_dir / e for e in args.experiments],
                          PROTOCOLS[args.protocol].file)
-    except (ConfigError, StoredRunsError) as err:
+    except (ConfigError, StoredRunsError, StatsExtraMissing) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     out = args.output_dir or REPO_ROOT / "results" / f"{args.experiments[0]}-ablation"

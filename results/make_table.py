@@ -35,6 +35,7 @@ from hiqarl.stored_runs import (
     experiment_arguments,
     run_folders,
 )
+from hiqarl.success_statistics import StatsExtraMissing
 
 
 def cross_episodes(cross: dict[str, dict]) -> str:
@@ -167,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
             raise StoredRunsError(f"{group} holds no evaluated runs (run launchers/evaluate.py)"
                                   + (f"; {unfinished} unfinished run(s) (no done.json) left out"
                                      if unfinished else ""))
-    except StoredRunsError as err:  # one line, the runs left out counted in it
+    except (StoredRunsError, StatsExtraMissing) as err:  # one line, the runs left out counted in it
         print(f"error: {err}", file=sys.stderr)
         return 2
     sys.stderr.write(left_out.getvalue())

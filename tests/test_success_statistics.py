@@ -1,10 +1,15 @@
-"""The seed-level statistics against values worked out by hand."""
+"""The seed-level statistics against values worked out by hand; the tables' aggregates are
+rliable's, the committed tables' included."""
+import json
 import math
+import sys
 
 import numpy as np
 import pytest
+from rliable import metrics
 
-from hiqarl.success_statistics import (interquartile_mean, permutation_test,
+from foundation.paths import REPO_ROOT
+from hiqarl.success_statistics import (StatsExtraMissing, interquartile_mean, permutation_test,
                                        probability_of_improvement, stratified_bootstrap_interval,
                                        t_interval, welch_test, wilson_interval)
 
@@ -47,8 +52,20 @@ def test_exact_permutation_test_by_hand():
 
 def test_rliable_aggregates_by_hand():
     assert interquartile_mean([1, 2, 3, 4, 5, 6, 7, 8]) == pytest.approx(4.5)  # mean of 3..6
+    assert interquartile_mean([10, 0, 2, 1]) == pytest.approx(1.5)  # one cut at each end
     # pairs (3,1) 1, (3,3) 1/2, (4,1) 1, (4,3) 1: 3.5 / 4
     assert probability_of_improvement([3, 4], [1, 3]) == pytest.approx(0.875)
+    assert probability_of_improvement([0.2, 0.2], [0.2, 0.2]) == pytest.approx(0.5)  # all ties
+
+
+def test_without_rliable_the_tables_are_refused_in_one_line_before_reading(monkeypatch, tmp_path):
+    from hiqarl.benchmark_summary import summarise
+    monkeypatch.setitem(sys.modules, "rliable", None)  # what an install without it imports
+    with pytest.raises(StatsExtraMissing) as caught:
+        summarise(tmp_path / "no-such-experiment")  # refused before the folder is looked at
+    assert "stats extra" in str(caught.value) and "\n" not in str(caught.value)
+    with pytest.raises(StatsExtraMissing):
+        interquartile_mean([0.1, 0.2])
 
 
 def test_stratified_bootstrap():
@@ -74,10 +91,32 @@ def test_the_tables_statistics_per_method():
     half = 4.302653 * 0.2 / math.sqrt(3)
     assert rows["hiqarl"]["t_ci95"] == pytest.approx([0.4 - half, 0.4 + half], abs=1e-6)
     assert rows["rarl"]["iqm"] == pytest.approx(0.2)  # 25 % of 3 seeds rounds down: none cut
+    assert rows["rarl"]["iqm"] == metrics.aggregate_iqm(np.array([[0.1], [0.1], [0.4]]))
     assert rows["rarl"]["wilson_ci95_per_seed"][2] == pytest.approx(list(wilson_interval(4, 10)))
     vs = rows["rarl"]["hiqarl_vs_this"]
     # pairs (0.2 vs 0.1, 0.1, 0.4): 2; (0.4 ...): 2 and a tie, 1/2; (0.6 ...): 3; of 9
     assert vs["probability_of_improvement"] == pytest.approx(7.5 / 9)
+    assert vs["probability_of_improvement"] == metrics.probability_of_improvement(
+        np.array([[0.2], [0.4], [0.6]]), np.array([[0.1], [0.1], [0.4]]))
     # the 20 splits of the six values into 3 | 3: |difference of means| >= 0.2 in 6 of them
     assert vs["permutation_p"] == pytest.approx(6 / 20)
     assert "hiqarl_vs_this" not in rows["hiqarl"]
+
+
+TABLES = sorted((REPO_ROOT / "results").glob("*/table*.json"))
+"""Every committed table's numbers (make_table.py's table.json files)."""
+
+
+@pytest.mark.parametrize("table", TABLES, ids=lambda p: str(p.relative_to(REPO_ROOT / "results")))
+def test_the_committed_tables_aggregates_are_rliables(table):
+    """Each method's IQM and Hi-QARL's probability of improvement over it, as the table keeps
+    them, are rliable's on the seeds the table lists (runs x one task)."""
+    rows = {m: r for m, r in json.loads(table.read_text()).items() if "per_seed" in r}
+    assert rows
+    for method, row in rows.items():
+        seeds = np.array(row["per_seed"], dtype=float)[:, None]
+        assert row["iqm"] == pytest.approx(metrics.aggregate_iqm(seeds), rel=1e-12)
+        if "hiqarl_vs_this" in row:
+            hiqarl = np.array(rows["hiqarl"]["per_seed"], dtype=float)[:, None]
+            assert row["hiqarl_vs_this"]["probability_of_improvement"] == \
+                metrics.probability_of_improvement(hiqarl, seeds)

@@ -4,7 +4,7 @@ and the readers and pictures of stored results. It builds on ``foundation``, ``e
 ``agents``.
 
 Importing it registers the Gymnasium environments ``hiqarl/Go1Navigation-v0``
-(:class:`hiqarl.gymnasium_tasks.Go1NavigationEnv`) and, through ``environments``,
+(:class:`hiqarl.navigation_gymnasium.Go1NavigationEnv`) and, through ``environments``,
 ``hiqarl/Go1Locomotion-v0``: ``import hiqarl; gymnasium.make("hiqarl/Go1Navigation-v0")``.
 """
 import gymnasium
@@ -15,4 +15,4 @@ __version__ = "0.1.0"
 
 if "hiqarl/Go1Navigation-v0" not in gymnasium.registry:
     gymnasium.register(id="hiqarl/Go1Navigation-v0",
-                       entry_point="hiqarl.gymnasium_tasks:Go1NavigationEnv")
+                       entry_point="hiqarl.navigation_gymnasium:Go1NavigationEnv")

@@ -23,7 +23,7 @@ from environments.locomotion_config import LocomotionEnvConfig, RandomizationCon
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from hiqarl.benchmark import BENCHMARK_ADVERSARY
-from hiqarl.gymnasium_tasks import LOCOMOTION_POLICY
+from hiqarl.navigation_gymnasium import LOCOMOTION_POLICY
 
 LOCO, NAV = "hiqarl/Go1Locomotion-v0", "hiqarl/Go1Navigation-v0"
 LOCO_CFG = LocomotionEnvConfig(horizon=40,

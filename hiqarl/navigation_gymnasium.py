@@ -17,8 +17,8 @@ from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_adversary, decision_info
 from agents.temperature_slot import with_temperature
 from agents.uniform_random import StillAgent
-from environments.gymnasium_tasks import (RENDER_MODES, BatchFrameRenderer, check_render_mode,
-                                          float32_box)
+from environments.locomotion_gymnasium import (RENDER_MODES, BatchFrameRenderer,
+                                               check_render_mode, float32_box)
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from foundation.checkpoint import load_saved_agent

@@ -46,7 +46,7 @@ class BatchedMLP(nn.Module):
         self.refresh()
 
     def refresh(self) -> None:
-        """Copy the hidden layers' fp32 masters into their bf16 shadows (one fused copy)."""
+        """Copy the hidden layers' fp32 masters into their bf16 shadows."""
         if not self.bf16:
             self._shadow = []
             return
@@ -56,7 +56,8 @@ class BatchedMLP(nn.Module):
                 self._shadow = [(w.to(torch.bfloat16), b.to(torch.bfloat16))
                                 for w, b in zip(self.weights[:-1], self.biases[:-1])]
             else:
-                torch._foreach_copy_([t for pair in self._shadow for t in pair], masters)
+                for shadow, master in zip((t for pair in self._shadow for t in pair), masters):
+                    shadow.copy_(master)
 
     def _hidden(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
         return self._shadow if self.bf16 else list(zip(self.weights[:-1], self.biases[:-1]))

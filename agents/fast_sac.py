@@ -58,12 +58,22 @@ def alpha_loss_grad(log_alpha: torch.Tensor, logp: torch.Tensor, target_entropy:
         return -(log_alpha.exp() * (logp.detach() + target_entropy).mean())
 
 
+def _compile_failure() -> type[Exception] | tuple:
+    """The error torch.compile raises when its backend cannot build the kernels
+    (``torch._dynamo.exc.BackendCompilerFailed``, a private class); ``()``, which matches no
+    error, on a torch release without it."""
+    exc = getattr(getattr(torch, "_dynamo", None), "exc", None)
+    return getattr(exc, "BackendCompilerFailed", ())
+
+
 def _explain_compile_failures(compiled):
     """``compiled``, whose compilation failures say which option to turn off."""
+    failure = _compile_failure()
+
     def call(*args):
         try:
             return compiled(*args)
-        except torch._dynamo.exc.BackendCompilerFailed as err:
+        except failure as err:
             raise RuntimeError("FastSAC(compile=True): torch.compile could not build its CPU "
                                "kernels (it needs a C++ compiler, e.g. g++); use "
                                f"compile=False. Cause: {err}") from err
@@ -344,8 +354,8 @@ class FastSAC(Agent):
         adam_step(self.critic_optim)
         self.critic.refresh()
         # Polyak, fp32 masters: target += tau (critic - target)
-        torch._foreach_lerp_(list(self.target_critic.parameters()),
-                             list(self.critic.parameters()), self.cfg.tau)
+        for target, source in zip(self.target_critic.parameters(), self.critic.parameters()):
+            target.lerp_(source, self.cfg.tau)
         self.target_critic.refresh()
         losses["critic_loss"] = float(critic_loss) / 2
         self.last_losses = losses

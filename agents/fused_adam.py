@@ -7,28 +7,28 @@ state MushroomRL saves and loads with the agent.
 from __future__ import annotations
 
 import torch
+from torch.optim.adam import adam
 
 
 def adam_step(optimizer: torch.optim.Adam) -> None:
-    """``optimizer.step()`` for a one-group, fused, plain Adam, as one call of the same fused
-    kernel on the optimiser's own state, without ``Optimizer.step``'s per-call bookkeeping (its
-    first step, which creates the state, is the optimiser's own)."""
+    """``optimizer.step()`` for a one-group, fused, plain Adam: torch's functional Adam
+    (``torch.optim.adam.adam``, which ``Adam.step`` calls) on the optimiser's own state, so the
+    same fused kernel with the same arguments, without ``Optimizer.step``'s per-call bookkeeping
+    (hooks, the state lists rebuilt at every step). Its first step, which creates the state, is
+    the optimiser's own."""
     group = optimizer.param_groups[0]
     params = group["params"]
     plain = len(optimizer.param_groups) == 1 and group.get("fused") and not (
         group["amsgrad"] or group["maximize"] or group.get("decoupled_weight_decay"))
-    if not (plain and optimizer.state and hasattr(torch, "_fused_adam_")):
+    if not (plain and optimizer.state):
         optimizer.step()
         return
     states = [optimizer.state[p] for p in params]
-    steps = [st["step"] for st in states]
-    torch._foreach_add_(steps, 1)
     beta1, beta2 = group["betas"]
-    torch._fused_adam_(params, [p.grad for p in params], [st["exp_avg"] for st in states],
-                       [st["exp_avg_sq"] for st in states], [], steps, amsgrad=False,
-                       lr=group["lr"], beta1=beta1, beta2=beta2,
-                       weight_decay=group["weight_decay"], eps=group["eps"], maximize=False,
-                       grad_scale=None, found_inf=None)
+    adam(params, [p.grad for p in params], [st["exp_avg"] for st in states],
+         [st["exp_avg_sq"] for st in states], [], [st["step"] for st in states], fused=True,
+         amsgrad=False, lr=group["lr"], beta1=beta1, beta2=beta2,
+         weight_decay=group["weight_decay"], eps=group["eps"], maximize=False)
 
 
 def rebind(optimizer: torch.optim.Optimizer, params: list[torch.Tensor]) -> None:

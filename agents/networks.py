@@ -5,11 +5,21 @@ from typing import List, Optional, Sequence
 
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
 
 ACTIVATIONS = {"elu": nn.ELU, "relu": nn.ReLU, "tanh": nn.Tanh}
-_ACTIVATION_OPS = {"elu": torch._C._nn.elu, "relu": torch.relu, "tanh": torch.tanh}
-"""The aten op each activation module calls (nn.ELU: ``F.elu`` with alpha 1; nn.ReLU:
-``torch.relu``; nn.Tanh: ``torch.tanh``)."""
+
+
+def _nn_op(name: str, public):
+    """The aten op ``torch._C._nn.<name>`` (private) where this torch has it, else ``public``,
+    the public function that calls it: the op itself skips the function's Python wrapper, a
+    measurable part of a single-row pass (docs/performance.md)."""
+    return getattr(getattr(torch._C, "_nn", None), name, None) or public
+
+
+_ACTIVATION_OPS = {"elu": _nn_op("elu", F.elu), "relu": torch.relu, "tanh": torch.tanh}
+"""The aten op each activation module calls (nn.ELU: ``F.elu`` with alpha 1, that is
+``torch._C._nn.elu``; nn.ReLU: ``torch.relu``; nn.Tanh: ``torch.tanh``)."""
 
 
 class MLP(nn.Module):
@@ -54,8 +64,8 @@ class MLP(nn.Module):
         with torch.no_grad():
             x = state.float()
             for w, b in layers[:-1]:
-                x = activation(torch._C._nn.linear(x, w, b))
-            x = torch._C._nn.linear(x, *layers[-1])
+                x = activation(F.linear(x, w, b))
+            x = F.linear(x, *layers[-1])
         return torch.squeeze(x, -1) if self.squeeze_output else x
 
     def act(self, state: torch.Tensor, noise_log_std: torch.Tensor | None = None) -> torch.Tensor:

@@ -158,22 +158,45 @@ def test_actor_and_critic_gradients_equal_autograd_of_the_sac_losses(per_sample_
 
 
 def test_adam_step_equals_the_optimiser_step():
+    """adam_step's own path (the functional Adam on the optimiser's state, taken from the second
+    step on) moves the parameters and the step counts bit for bit as ``Adam.step`` does."""
     from agents.fused_adam import adam_step
     torch.manual_seed(0)
     params = [torch.nn.Parameter(torch.randn(3, 4)), torch.nn.Parameter(torch.randn(4))]
     twins = [torch.nn.Parameter(p.detach().clone()) for p in params]
     ours = torch.optim.Adam(params, lr=1e-2, fused=True)
     theirs = torch.optim.Adam(twins, lr=1e-2, fused=True)
-    for _ in range(4):
+    for step in range(4):
         grads = [torch.randn_like(p) for p in params]
         for p, q, g in zip(params, twins, grads):
             p.grad, q.grad = g.clone(), g.clone()
         adam_step(ours)
+        if step == 0:  # the state exists now: from here on Optimizer.step is not called
+            ours.step = lambda *args, **kwargs: pytest.fail("adam_step called Optimizer.step")
         theirs.step()
         for p, q in zip(params, twins):
             assert torch.equal(p, q)
     assert all(torch.equal(ours.state[p]["step"], theirs.state[q]["step"])
                for p, q in zip(params, twins))
+
+
+def test_a_compile_failure_names_the_option_to_turn_off():
+    """The backend's failure (a private torch class: this fails on a release without it, where
+    such failures pass through unexplained) becomes one error naming compile=False; other
+    errors pass through."""
+    from agents.fast_sac import _compile_failure, _explain_compile_failures
+    import torch._dynamo.exc
+    failure = _compile_failure()
+    assert failure is torch._dynamo.exc.BackendCompilerFailed
+
+    def fails(err):
+        def compiled(*args):
+            raise err
+        return _explain_compile_failures(compiled)
+    with pytest.raises(RuntimeError, match="use compile=False"):
+        fails(failure(None, RuntimeError("no C++ compiler"), None))(1)
+    with pytest.raises(ValueError, match="unrelated"):
+        fails(ValueError("unrelated"))(1)
 
 
 def bandit_info():

@@ -5,6 +5,7 @@ import pickle
 import numpy as np
 import pytest
 import torch
+import torch.nn.functional as F
 from mushroom_rl.core import MDPInfo
 from mushroom_rl.utils.spaces import Box
 
@@ -32,6 +33,16 @@ def test_mlp_infer_is_forward_bit_for_bit(activation):
         copy = pickle.loads(pickle.dumps(net))  # the cached layers are rebuilt, not pickled
         assert "_infer_layers" not in copy.__dict__
         assert torch.equal(copy.infer(x[:1]), net(x[:1]))
+
+
+def test_elu_is_the_private_op_with_the_public_function_as_fallback():
+    """The single-row pass calls ``torch._C._nn.elu``, the op ``F.elu`` wraps (this fails on a
+    torch release without it); without the op, ``F.elu`` itself serves."""
+    from agents.networks import _ACTIVATION_OPS, _nn_op
+    assert _ACTIVATION_OPS["elu"] is torch._C._nn.elu
+    assert _nn_op("no_such_op", F.elu) is F.elu
+    x = torch.randn(4, 9, dtype=torch.float64)
+    assert torch.equal(_ACTIVATION_OPS["elu"](x), F.elu(x))
 
 
 @pytest.mark.parametrize("folder", ["fresh", "results/pretrained/locomotion"])

@@ -313,14 +313,17 @@ def test_a_navigation_run_whose_values_leave_what_the_rewards_allow_stops(
 
 
 def test_a_locomotion_policy_whose_std_overflows_stops_in_one_line(tmp_path, capsys):
-    """ppo.actor_lr=1e3: the first gradient step sends the log-std to where exp overflows and
-    torch refuses Normal(scale=inf) inside the fit, before any row is logged."""
+    """ppo.actor_lr=1e3: the first gradient step sends the log-std to where exp overflows;
+    either torch refuses Normal(scale=inf) inside the fit or the fit's actor loss comes out NaN
+    (which one depends on the rounding of that one step), and the run stops in one line before
+    any row is logged."""
     from launchers import train_locomotion
     run = tmp_path / "run"
     assert train_locomotion.main(["--run-dir", str(run), *TINY_LOCOMOTION,
                                   "ppo.actor_lr=1e3"]) == 2
     line = one_error_line(capsys)
-    assert f"{run} diverged during iteration 1: a policy" in line and "not finite" in line
+    assert re.search(rf"{re.escape(str(run))} diverged (during|at) iteration 1: "
+                     r"(a policy|actor_loss = nan)", line) and "not finite" in line, line
     assert not (run / "done.json").exists() and not (run / "log.csv").exists()
 
 

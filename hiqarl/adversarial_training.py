@@ -34,6 +34,7 @@ from foundation.config import ConfigError, override, parse_overrides, require, t
 from foundation.errors import DivergenceError
 from foundation.paths import repo_path, run_dir
 from foundation.run_folder import RunFolder, write_run_metadata
+from foundation.stopping import StopRequest, stop_request
 from hiqarl.methods import METHODS
 from hiqarl.spdl import GammaCurriculum, SPDLConfig
 from hiqarl.two_agent_core import EpisodeRecord, TwoAgentCore
@@ -201,14 +202,16 @@ class AdversarialTrainer:
     def train(self, quiet: bool = False, command: list[str] | None = None,
               stop_after: int | None = None) -> dict[str, Any]:
         """Train to ``cfg.iterations`` (or stop after ``stop_after`` more iterations, e.g. to
-        simulate a kill in tests); resumes from the checkpoint, skips a finished run."""
+        simulate a kill in tests); resumes from the checkpoint, skips a finished run. SIGUSR2 or
+        SIGTERM stops it after the current iteration and its checkpoint
+        (:mod:`foundation.stopping`)."""
         if self.finished:
             return self.run.summary()
-        with self.run.lock():  # one writer per run folder
-            return self._train(quiet, command, stop_after)
+        with self.run.lock(), stop_request() as stop:  # one writer per run folder
+            return self._train(quiet, command, stop_after, stop)
 
-    def _train(self, quiet: bool, command: list[str] | None, stop_after: int | None
-               ) -> dict[str, Any]:
+    def _train(self, quiet: bool, command: list[str] | None, stop_after: int | None,
+               stop: StopRequest | None = None) -> dict[str, Any]:
         cfg = self.cfg
         torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)
@@ -233,7 +236,8 @@ class AdversarialTrainer:
         bar = tqdm(total=cfg.iterations, initial=iteration, disable=quiet, dynamic_ncols=True,
                    desc=f"{cfg.method} seed {cfg.seed}")
         done_now = 0
-        while iteration < cfg.iterations and (stop_after is None or done_now < stop_after):
+        while iteration < cfg.iterations and (stop_after is None or done_now < stop_after) \
+                and not stop:
             start = time.perf_counter()
             try:
                 records, spdl_info = self._iteration(core, curriculum)
@@ -259,7 +263,7 @@ class AdversarialTrainer:
             bar.update(1)
             bar.set_postfix(success=f"{row['success_rate']:.2f}",
                             alpha=f"{row['temperature_mean']:.3g}")
-            if iteration % cfg.checkpoint_every == 0 or iteration == cfg.iterations:
+            if iteration % cfg.checkpoint_every == 0 or iteration == cfg.iterations or stop:
                 save_checkpoint(self.run.checkpoint, core.agents, {
                     "method": cfg.method, "iteration": iteration, "env_steps": env_steps,
                     "wall_s": wall, "env_rng": env._rng.bit_generator.state,
@@ -271,6 +275,8 @@ class AdversarialTrainer:
             for role, agent in core.agents.items():
                 save_agent(self.run.path / f"{role}.msh", agent.acting_copy())
             self.run.mark_done(summary)
+        elif stop:  # a stop signal came: this iteration's checkpoint is written
+            stop.stop(self.run.path, iteration)
         return summary
 
     def _iteration(self, core: TwoAgentCore, curriculum: GammaCurriculum

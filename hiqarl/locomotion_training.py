@@ -26,6 +26,7 @@ from foundation.checkpoint import load_checkpoint, save_checkpoint
 from foundation.errors import CheckpointError, DivergenceError
 from foundation.config import ConfigError, require, to_dict
 from foundation.run_folder import RunFolder, write_run_metadata
+from foundation.stopping import StopRequest, stop_request
 from hiqarl.vector_core import VectorCore
 
 
@@ -119,10 +120,13 @@ class LocomotionTrainer:
     def train(self, quiet: bool = False, command: list[str] | None = None) -> dict[str, Any]:
         if self.finished:
             return self.run.summary()
-        with self.run.lock():  # one writer per run folder
-            return self._train(quiet, command)
+        with self.run.lock(), stop_request() as stop:  # one writer per run folder
+            return self._train(quiet, command, stop)
 
-    def _train(self, quiet: bool, command: list[str] | None) -> dict[str, Any]:
+    def _train(self, quiet: bool, command: list[str] | None,
+               stop: StopRequest | None = None) -> dict[str, Any]:
+        """The training loop; a stop signal (:mod:`foundation.stopping`) ends it after the
+        current iteration and a checkpoint."""
         cfg = self.cfg
         torch.manual_seed(cfg.seed)
         np.random.seed(cfg.seed)
@@ -152,7 +156,7 @@ class LocomotionTrainer:
         last_ckpt = time.monotonic()
         bar = tqdm(total=cfg.n_iterations, initial=iteration, disable=quiet, dynamic_ncols=True,
                    desc="locomotion PPO")
-        while iteration < cfg.n_iterations:
+        while iteration < cfg.n_iterations and not stop:
             t0 = time.perf_counter()
             env.env_steps = env_steps
             try:
@@ -184,6 +188,8 @@ class LocomotionTrainer:
                 last_ckpt = time.monotonic()
         bar.close()
         self._checkpoint(agent, env, core, iteration, env_steps, wall)
+        if stop and iteration < cfg.n_iterations:  # a stop signal came
+            stop.stop(self.run_dir, iteration)
         export_policy(agent, cfg.env, self.run_dir / "policy", train_log=self.log_path)
         summary = {"iterations": iteration, "env_steps": env_steps, "train_wall_s": wall}
         self.run.mark_done(summary)

@@ -11,6 +11,9 @@ setup(
     python_requires=">=3.10",
     packages=find_packages(include=["foundation", "environments", "agents", "hiqarl",
                                     "launchers"]),
+    # the acting-only copies of the shipped gait and benchmark adversary, read where the
+    # package runs without a clone (foundation/paths.py PACKAGE_DATA_DIR)
+    package_data={"foundation": ["pretrained/COMMAND", "pretrained/*/*"]},
     install_requires=[
         # 1.10.2 hard-pins torch 2.5.1 and numpy 1.24.
         "mushroom-rl==1.10.1",

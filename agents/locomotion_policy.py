@@ -2,7 +2,10 @@
 
 A policy folder holds ``policy.msh`` (the MushroomRL PPO agent with its observation normaliser),
 ``env_config.json`` (the :class:`LocomotionEnvConfig` it was trained with: simulation options and
-command range, checked at deployment) and ``train_log.csv``.
+command range, checked at deployment) and ``train_log.csv``. The package's acting-only copy of
+the shipped folder (:data:`foundation.paths.PACKAGE_DATA_DIR`, read where no clone is) holds the
+two files with the PPO agent's value network and optimiser left out: it acts as the shipped
+folder does, and is named by that folder's path and hash.
 """
 from __future__ import annotations
 
@@ -22,7 +25,14 @@ from environments.locomotion_config import CommandRange, LocomotionEnvConfig
 from foundation.atomic_io import atomic_write, atomic_write_json
 from foundation.checkpoint import CheckpointError, agent_from_bytes, agent_to_bytes
 from foundation.config import ConfigError, from_dict, to_dict
-from foundation.paths import PRETRAINED_DIR, repo_path, require_clone, shown_path
+from foundation.paths import (
+    PRETRAINED_DIR,
+    copy_source,
+    repo_path,
+    require_clone,
+    shipped_folder,
+    shown_path,
+)
 
 POLICY_FILE = "policy.msh"
 CONFIG_FILE = "env_config.json"
@@ -89,16 +99,23 @@ class PolicyReference:
 
     @classmethod
     def of(cls, directory: str | Path) -> "PolicyReference":
+        """The reference to ``directory``; an acting-only copy is named by the folder it was
+        made from (it acts as that folder does), so agents that drive it load in a clone too."""
+        source = copy_source(directory)
+        if source is not None:
+            return cls(source["made_from"], source["sha256"])
         return cls(shown_path(directory), folder_hash(directory))
 
     def load(self) -> "LocomotionPolicy":
-        """The policy the reference names; a missing folder, or one whose content has changed
-        since the agent was saved, raises :class:`CheckpointError`."""
+        """The policy the reference names (without a clone, the package's acting-only copy of a
+        shipped folder, accepted when the hash it records of that folder is the reference's); a
+        missing folder, or one whose content has changed since the agent was saved, raises
+        :class:`CheckpointError`."""
         directory = repo_path(self.path)
         if not (directory / POLICY_FILE).is_file():
             raise CheckpointError(f"the agent drives the locomotion policy {self.path}, which "
                                   f"holds no {POLICY_FILE}")
-        found = folder_hash(directory)
+        found = PolicyReference.of(directory).sha256
         if found != self.sha256:
             raise CheckpointError(f"the locomotion policy {self.path} has changed since the agent "
                                   f"was saved (sha256 {found[:12]}, saved with {self.sha256[:12]})")
@@ -147,7 +164,9 @@ class LocomotionPolicy(Agent):
 
     @classmethod
     def load(cls, directory: str | Path) -> "LocomotionPolicy":
-        """Load a policy folder; a missing or damaged file raises :class:`CheckpointError`."""
+        """Load a policy folder (without a clone, a shipped one from the package's acting-only
+        copy); a missing or damaged file raises :class:`CheckpointError`."""
+        directory = shipped_folder(directory)
         policy = cls(*load_trained_agent(directory))
         policy.reference = PolicyReference.of(directory)
         return policy
@@ -168,8 +187,9 @@ class LocomotionPolicy(Agent):
 def load_trained_agent(directory: str | Path) -> tuple[Agent, LocomotionEnvConfig]:
     """The PPO agent of a policy folder as trained (stochastic policy, normaliser still
     learning) and its environment config; a missing or damaged file raises
-    :class:`CheckpointError`."""
-    directory = Path(directory)
+    :class:`CheckpointError`. The agent of an acting-only copy (:func:`shipped_folder`) acts
+    and cannot learn: it has no value network."""
+    directory = shipped_folder(directory)
     if not directory.is_dir() and directory.resolve().is_relative_to(PRETRAINED_DIR):
         require_clone(f"the shipped locomotion policy {directory.name}")
     policy_path, config_path = directory / POLICY_FILE, directory / CONFIG_FILE

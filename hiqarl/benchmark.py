@@ -31,13 +31,22 @@ from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
 from foundation.config import from_dict, require, to_dict
 from foundation.errors import CheckpointError, ConfigError, StoredRunsError
-from foundation.paths import PRETRAINED_DIR, require_clone, shown_path
+from foundation.paths import (
+    PRETRAINED_DIR,
+    copy_source,
+    repo_path,
+    require_clone,
+    shipped_folder,
+    shown_path,
+)
 from hiqarl.methods import METHODS
 from hiqarl.stored_runs import CALIBRATION_DIR, comparable_settings, read_benchmark
 from hiqarl.two_agent_core import TwoAgentCore
 
-BENCHMARK_ADVERSARY = PRETRAINED_DIR / "benchmark_adversary"
-"""The shipped benchmark adversary's folder."""
+BENCHMARK_ADVERSARY = repo_path(PRETRAINED_DIR / "benchmark_adversary")
+"""The shipped benchmark adversary's folder; without a clone, the package's acting-only copy of
+it (:func:`foundation.paths.packaged_copy`), which acts as it does and is stored in evaluation
+settings under its name (:func:`benchmark_settings`)."""
 BENCHMARK_ENV = NavigationEnvConfig(layout="benchmark", terminate_on_collision=True,
                                     terminate_on_reach=True)
 CALIBRATION = {"straight": "scripted", "swerve": "swerve"}
@@ -87,9 +96,10 @@ class BenchmarkConfig:
 VALIDATION_SEED = 10007
 """The validation protocol's episode seed: benchmark rooms, static boxes, starts and targets
 that the benchmark's seed never draws. Settings are chosen on these, never on the benchmark."""
-POOL_ADVERSARY = PRETRAINED_DIR / "benchmark_adversary_pool"
+POOL_ADVERSARY = repo_path(PRETRAINED_DIR / "benchmark_adversary_pool")
 """The second benchmark adversary: trained against a pool of protagonists that belong to no
-reported run (launchers/train_benchmark_adversary.py, its ``COMMAND``)."""
+reported run (launchers/train_benchmark_adversary.py, its ``COMMAND``). No copy of it ships
+with the package: the pool protocols need a clone."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -263,10 +273,12 @@ def success_rate(episodes: list[dict[str, Any]]) -> float:
 
 
 def load_adversary(folder: str | Path) -> Agent:
-    """The benchmark adversary saved in ``folder/agent.msh``."""
-    folder = Path(folder)
+    """The benchmark adversary saved in ``folder/agent.msh`` (without a clone, a shipped one
+    from the package's acting-only copy where one ships, else refused in one line)."""
+    folder = shipped_folder(folder)
     if folder.parent == PRETRAINED_DIR:
-        require_clone("the shipped benchmark adversaries")
+        require_clone(f"the shipped adversary results/pretrained/{folder.name}")
+    copy_source(folder)  # an acting-only copy whose files changed is refused
     if not (folder / "agent.msh").is_file():
         raise CheckpointError(f"benchmark adversary {folder / 'agent.msh'} does not exist: "
                               "train it with launchers/train_benchmark_adversary.py")
@@ -284,6 +296,10 @@ def benchmark_settings(cfg: BenchmarkConfig, adversary_path: str | Path) -> dict
     with other settings (another episode count, a retrained adversary) is evaluated again."""
     if not cfg.trained_adversary:
         return {**to_dict(cfg), "adversary": None, "adversary_sha256": None}
+    source = copy_source(adversary_path)
+    if source is not None:  # an acting-only copy plays as the folder it was made from
+        return {**to_dict(cfg), "adversary": source["made_from"],
+                "adversary_sha256": source["sha256"]}
     blob = (Path(adversary_path) / "agent.msh").read_bytes()
     return {**to_dict(cfg), "adversary": shown_path(adversary_path),
             "adversary_sha256": hashlib.sha256(blob).hexdigest()}

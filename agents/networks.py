@@ -73,8 +73,8 @@ class MLP(nn.Module):
         ``noise_log_std``, the output plus ``exp(noise_log_std) * N(0, 1)`` noise drawn from
         torch's generator (a Gaussian policy's sample, ``mu + sigma * randn_like(mu)``).
 
-        The same layers as :meth:`forward`, in one TorchScript call (:func:`_acting_pass`: the
-        same aten ops, so the same bits, cheaper than the ops called one by one from Python). A
+        The same layers as :meth:`forward` (:func:`_acting_pass`: the same aten ops, so the same
+        bits, with less of the Python around each op than ``nn.Module``'s calls). A
         batch of rows goes through transposed, contiguous copies of the weights: MKL's GEMM on
         the (in, out) layout runs faster right after a physics step than nn.Linear's (out, in)
         one, which re-reads and packs its weights then (measurements: docs/performance.md). The copies are
@@ -117,21 +117,18 @@ class MLP(nn.Module):
         super().__setstate__(state)
 
 
-@torch.jit.script
 def _acting_pass(x: torch.Tensor, weights: List[torch.Tensor], biases: List[torch.Tensor],
                  activation: str, noise_log_std: Optional[torch.Tensor]) -> torch.Tensor:
-    """MLP.act's pass in one call: ``x @ W + b`` through (in, out) weights, the activation
-    after all but the last layer, then Gaussian noise if ``noise_log_std`` is given."""
+    """MLP.act's pass: ``b + x @ W`` through (in, out) weights, the activation after all but
+    the last layer, then Gaussian noise if ``noise_log_std`` is given. ``mm`` then ``add``, as
+    this pass has always computed it: a fused ``addmm`` rounds otherwise on a few rows, which
+    would change trainings' results."""
+    activation_op = _ACTIVATION_OPS[activation]
     n = len(weights)
     for i in range(n):
-        x = torch.addmm(biases[i], x, weights[i])
+        x = biases[i] + torch.mm(x, weights[i])
         if i < n - 1:
-            if activation == "relu":
-                x = torch.relu(x)
-            elif activation == "elu":
-                x = torch.nn.functional.elu(x)
-            else:
-                x = torch.tanh(x)
+            x = activation_op(x)
     if noise_log_std is not None:
         x = x + torch.exp(noise_log_std) * torch.randn_like(x)
     return x

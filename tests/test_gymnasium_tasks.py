@@ -1,11 +1,14 @@
 """The Gymnasium environments hiqarl/Go1Locomotion-v0 and hiqarl/Go1Navigation-v0: gymnasium's
-checker, step-for-step equality with the MushroomRL tasks and agents they wrap, seeding, frames."""
+checker, step-for-step equality with the MushroomRL tasks and agents they wrap, seeding, frames,
+no deprecated TorchScript."""
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo picks its OpenGL backend
 
 import dataclasses
 import functools
+import subprocess
+import sys
 import warnings
 
 import gymnasium
@@ -186,3 +189,17 @@ def test_a_saved_adversary_moves_the_box_and_reads_its_temperature():
     with pytest.raises(ValueError, match="adversary block is"):
         gymnasium.make(NAV, config=dataclasses.replace(NAV_CFG, history=2),
                        adversary=BENCHMARK_ADVERSARY)
+
+
+def test_making_the_navigation_task_warns_nothing_of_torch_jit():
+    """torch.jit.script is deprecated: nothing the task imports compiles with it (a fresh
+    interpreter, where every module of the package is imported for the first time)."""
+    code = ("import warnings; warnings.simplefilter('always'); import dataclasses, gymnasium, "
+            "hiqarl; from environments.navigation_config import NavigationEnvConfig; "
+            "env = gymnasium.make('hiqarl/Go1Navigation-v0', config=dataclasses.replace("
+            "NavigationEnvConfig(), episode_s=1.0)); env.reset(seed=0); env.step(env.action_space"
+            ".sample()); print('stepped')")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=600, env={**os.environ, "PYTHONWARNINGS": "always"})
+    assert result.returncode == 0 and result.stdout.strip() == "stepped", result.stderr
+    assert "torch.jit" not in result.stderr

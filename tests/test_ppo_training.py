@@ -311,7 +311,7 @@ def test_acting_pass_equals_forward_and_follows_optimiser_steps():
 
 @pytest.mark.parametrize("activation", ["relu", "elu", "tanh"])
 def test_acting_pass_with_noise_is_the_eager_gaussian_sample(activation):
-    """MLP.act's compiled pass, with each activation, equals forward; with noise it is
+    """MLP.act's pass, with each activation, equals forward; with noise it is
     forward + exp(log_std) * randn_like, the same draws of torch's generator; an MLP pickled
     before the activation was recorded gets it back from its layers."""
     import pickle

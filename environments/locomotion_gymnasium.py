@@ -1,6 +1,7 @@
 """The Go1 locomotion task (paper section 4.1) as the Gymnasium environment
 ``hiqarl/Go1Locomotion-v0``: one :class:`environments.locomotion.Go1Locomotion` robot, its
-physics, observations, rewards, command resampling and pushes, with float32 spaces."""
+physics, observations, rewards, command resampling and pushes, with float32 spaces; and what
+both Gymnasium tasks share: their render modes, the frame renderer and float32 boxes."""
 from __future__ import annotations
 
 from typing import Any
@@ -54,8 +55,12 @@ def float32_box(low: np.ndarray, high: np.ndarray) -> gymnasium.spaces.Box:
 class Go1LocomotionEnv(gymnasium.Env):
     """Velocity-command tracking with the Go1 (section 4.1, Table 3 rewards).
 
-    Action: the 12 normalised joint targets of :class:`Go1Locomotion` (its bounds, float32;
-    actions are cast to float64 for the simulation). Observation: the 57 values of
+    Action (float32; cast to float64 for the simulation): with ``normalized_actions`` (the
+    default) 12 values in [-1, 1], mapped linearly onto the bounds of :class:`Go1Locomotion`'s
+    action, which are the actuators' control ranges (-1 and 1 the ends of each joint's range, 0
+    its middle, as Gymnasium's MuJoCo tasks and its ``RescaleAction`` wrapper do); without it
+    :class:`Go1Locomotion`'s own action, ``home + action_scale * a`` within those bounds (0 the
+    home pose: what the package's locomotion policies output). Observation: the 57 values of
     :data:`environments.locomotion.OBS_LAYOUT` as float32. The environment draws the velocity
     commands itself (at reset and every ``randomization.command_interval_s``); ``info`` holds
     the MushroomRL step's values: ``command`` (the command this step's reward tracked; the
@@ -68,15 +73,23 @@ class Go1LocomotionEnv(gymnasium.Env):
     metadata = {"render_modes": RENDER_MODES, "render_fps": 50}
 
     def __init__(self, config: LocomotionEnvConfig = LocomotionEnvConfig(), seed: int = 0,
-                 render_mode: str | None = None, width: int = 640, height: int = 480):
+                 render_mode: str | None = None, width: int = 640, height: int = 480,
+                 normalized_actions: bool = True):
         check_render_mode(render_mode)
+        if not isinstance(normalized_actions, bool):
+            raise ValueError(f"normalized_actions={normalized_actions!r} must be True or False")
         self.mdp = Go1Locomotion(config, n_envs=1, seed=seed)
         """The MushroomRL environment stepped."""
         info = self.mdp.info
         self.horizon = int(info.horizon)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / info.dt)}
         self.render_mode = render_mode
-        self.action_space = float32_box(info.action_space.low, info.action_space.high)
+        low, high = info.action_space.low, info.action_space.high
+        self.normalized_actions = normalized_actions
+        """Whether actions are in [-1, 1] (mapped onto the control ranges) or the MDP's own."""
+        self._action_middle, self._action_half_range = (high + low) / 2, (high - low) / 2
+        self.action_space = (float32_box(-np.ones_like(low), np.ones_like(high))
+                             if normalized_actions else float32_box(low, high))
         self.observation_space = float32_box(np.full(OBS_DIM, -np.inf), np.full(OBS_DIM, np.inf))
         self._size = (int(width), int(height))
         self._renderer: BatchFrameRenderer | None = None
@@ -93,11 +106,19 @@ class Go1LocomotionEnv(gymnasium.Env):
         return self.mdp.reset().astype(np.float32), {}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        obs, reward, absorbing, info = self.mdp.step(np.asarray(action, dtype=np.float64))
+        obs, reward, absorbing, info = self.mdp.step(self.mdp_action(action))
         self._steps += 1
         truncated = self._steps >= self.horizon and not absorbing
         info = {k: np.array(v) if isinstance(v, np.ndarray) else v for k, v in info.items()}
         return obs.astype(np.float32), float(reward), bool(absorbing), truncated, info
+
+    def mdp_action(self, action: np.ndarray) -> np.ndarray:
+        """``action`` as :class:`Go1Locomotion` takes it (float64; mapped from [-1, 1] with
+        ``normalized_actions``)."""
+        action = np.asarray(action, dtype=np.float64)
+        if self.normalized_actions:
+            return self._action_middle + self._action_half_range * action
+        return action
 
     def render(self) -> np.ndarray | None:
         """With ``render_mode="rgb_array"``: the robot seen by a camera following its trunk."""

@@ -1,6 +1,6 @@
 """The Gymnasium environments hiqarl/Go1Locomotion-v0 and hiqarl/Go1Navigation-v0: gymnasium's
-checker, step-for-step equality with the MushroomRL tasks and agents they wrap, seeding, frames,
-no deprecated TorchScript."""
+checker, step-for-step equality with the MushroomRL tasks and agents they wrap, the locomotion
+task's normalised actions, seeding, frames, no deprecated TorchScript."""
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo picks its OpenGL backend
@@ -35,9 +35,8 @@ LOCO_CFG = LocomotionEnvConfig(horizon=40,
 NAV_CFG = dataclasses.replace(NavigationEnvConfig(), episode_s=1.0)
 """50 control steps: 10 navigation steps of k = 5."""
 CONFIGS = {LOCO: LOCO_CFG, NAV: NAV_CFG}
-EXPECTED_WARNINGS = ("space minimum value is -infinity", "space maximum value is infinity",
-                     "we recommend using a symmetric and normalized space")
-"""What gymnasium's checker says of unbounded observations and of the joint-target bounds."""
+EXPECTED_WARNINGS = ("space minimum value is -infinity", "space maximum value is infinity")
+"""What gymnasium's checker says of unbounded observations."""
 
 
 @functools.cache
@@ -76,8 +75,9 @@ def locomotion():
 
 
 def test_locomotion_env_steps_as_go1locomotion(locomotion):
-    """The shipped gait walks both for 100 steps (two full episodes and a half)."""
-    env = gymnasium.make(LOCO, config=LOCO_CFG)
+    """The shipped gait walks both for 100 steps (two full episodes and a half), in the MDP's
+    own actions."""
+    env = gymnasium.make(LOCO, config=LOCO_CFG, normalized_actions=False)
     mdp = Go1Locomotion(LOCO_CFG, n_envs=1)
     obs, _ = env.reset(seed=7)
     mdp.seed(7)
@@ -104,6 +104,28 @@ def test_locomotion_env_steps_as_go1locomotion(locomotion):
             assert np.array_equal(obs, expected.astype(np.float32))
             commands = [obs[COMMAND_SLICE]]
     assert episodes == 2
+
+
+def test_normalized_actions_span_the_actuators_control_ranges():
+    """[-1, 1] onto each joint's control range (Menagerie's Go1: hip -0.863 to 0.863, thigh
+    -0.686 to 4.501, calf -2.818 to -0.888 rad): -1 its low end, 0 its middle, 1 its high end."""
+    env = gymnasium.make(LOCO, config=LOCO_CFG)
+    own = gymnasium.make(LOCO, config=LOCO_CFG, normalized_actions=False)
+    assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (12,), np.float32)
+    assert own.action_space.low[1] == np.float32((-0.686 - 0.9) / 0.5)  # thigh: home 0.9
+    ctrl = env.unwrapped.mdp.batch.bind("ctrl")
+    for action, targets in [((-1, -1, -1), (-0.863, -0.686, -2.818)),
+                            ((0, 0, 0), (0.0, (-0.686 + 4.501) / 2, (-2.818 - 0.888) / 2)),
+                            ((1, 1, 1), (0.863, 4.501, -0.888)),
+                            ((1, -0.5, 0), (0.863, -0.686 + 0.25 * 5.187, (-2.818 - 0.888) / 2))]:
+        env.reset(seed=2)
+        obs, *_ = env.step(np.tile(action, 4).astype(np.float32))
+        assert np.allclose(ctrl[0], np.tile(targets, 4), rtol=0, atol=1e-9)
+        own.reset(seed=2)  # the same targets as the MDP's own actions: the same step
+        expected, *_ = own.step(env.unwrapped.mdp_action(np.tile(action, 4).astype(np.float32)))
+        assert np.array_equal(obs, expected)
+    with pytest.raises(ValueError, match="normalized_actions='yes' must be True or False"):
+        gymnasium.make(LOCO, normalized_actions="yes")
 
 
 def test_navigation_env_is_the_hierarchical_agent_over_k_control_steps(locomotion):
@@ -136,7 +158,8 @@ def test_navigation_env_is_the_hierarchical_agent_over_k_control_steps(locomotio
     assert np.linalg.norm(state[mdp.nav_slice][:2] - start) > 0.01  # the robot walked
 
 
-@pytest.mark.parametrize("env_id,kwargs", [(LOCO, {}), (NAV, {"adversary": "random"})])
+@pytest.mark.parametrize("env_id,kwargs", [(LOCO, {"normalized_actions": False}),
+                                            (NAV, {"adversary": "random"})])
 def test_the_same_seed_gives_the_same_episode(env_id, kwargs):
     env = gymnasium.make(env_id, config=CONFIGS[env_id], **kwargs)
     actions = np.random.default_rng(0).uniform(-0.5, 0.5, (100,) + env.action_space.shape)

@@ -25,7 +25,8 @@ from foundation.paths import require_clone
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "quickstart": ("launchers.quickstart", "train, evaluate and draw one quick Hi-QARL run"),
     "train": ("launchers.train", "one adversarial training run (a method and a seed)"),
-    "sweep": ("launchers.sweep", "methods x seeds, in local processes or as a SLURM array"),
+    "sweep": ("launchers.sweep", "methods x seeds, in local processes or as a SLURM array "
+              "(--status: each task's state)"),
     "evaluate": ("launchers.evaluate", "the benchmark of an experiment's finished runs"),
     "best-response": ("launchers.best_response", "each protagonist against an adversary "
                       "trained against it"),

@@ -4,6 +4,7 @@ import json
 import os
 import runpy
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -30,8 +31,8 @@ def test_train_refuses_unknown_method_key_and_seed(tmp_path, capsys):
 
 def run_array_task(script_text: str, index: int) -> subprocess.CompletedProcess:
     """Array task ``index`` of a sweep script, run by bash with each task's command echoed
-    instead of executed."""
-    echoed = script_text.replace("    exec ", "    exec echo ")
+    instead of executed, after the variables the task sees (``env``)."""
+    echoed = script_text.replace("    exec ", "    env; echo ")
     return subprocess.run(["bash", "-c", echoed], capture_output=True, text=True,
                           env={**os.environ, "SLURM_ARRAY_TASK_ID": str(index)})
 
@@ -49,22 +50,29 @@ def test_sweep_dry_run_writes_a_valid_sbatch_array(tmp_path, capsys):
     # sbatch reads #SBATCH lines only before the first command: every option sits above it
     first_command = next(i for i, line in enumerate(lines) if line and not line.startswith("#"))
     options = {line for line in lines[:first_command] if line.startswith("#SBATCH")}
+    # the warning: a quick hiqarl (or rarl) iteration, 2 learners x 600 navigation steps of 5
+    # control steps at 0.008 s and 200 fits at 24 x 98304 weights x 256 / 4e9 s, is 108.4 s;
+    # its last checkpoint 2 s + 2 x 18000 transitions x 1024 B / 20 MB/s = 3.84 s; + 5 s
     assert options == {"#SBATCH --array=0-5%6", "#SBATCH --partition=cpu", "#SBATCH --time=90",
                        "#SBATCH --cpus-per-task=2", "#SBATCH --mem=6G", "#SBATCH --account=proj7",
                        "#SBATCH --job-name=hiqarl-sweep", "#SBATCH --open-mode=append",
-                       f"#SBATCH --output={folder}/%A_%a.out",
-                       f"#SBATCH --error={folder}/%A_%a.err"}
+                       f"#SBATCH --output={folder}/%A_%a.out", "#SBATCH --requeue",
+                       "#SBATCH --signal=B:USR2@118", f"#SBATCH --error={folder}/%A_%a.err"}
     assert not any(line.startswith("#SBATCH") for line in lines[first_command:])
     assert subprocess.run(["bash", "-n", str(folder / "sweep.sbatch")]).returncode == 0
     tasks = json.loads((folder / "tasks.json").read_text())
     assert [t["array_index"] for t in tasks] == list(range(6))
     assert tasks[3]["command"][1:7] == ["launchers/train.py", "--method", "rarl", "--seed", "1",
                                         "--config"]
-    for index in (0, 3, 5):  # each index runs its own task's command, from the repository root
-        ran = run_array_task(text, index)
+    for index in (0, 3, 5):  # each index runs its own task's command, from the repository root,
+        ran = run_array_task(text, index)  # under the node-side runner, with its variables
         assert ran.returncode == 0, ran.stderr
-        assert ran.stdout.split() == tasks[index]["command"]
-    assert f"cd {REPO_ROOT}\nexport HIQARL_SETUP=ran\n" in text  # setup before the task
+        *env, command = ran.stdout.splitlines()
+        assert command.split() == [sys.executable, "launchers/sweep.py", "--run-task",
+                                   tasks[index]["run_dir"], "--", *tasks[index]["command"]]
+        assert {"OMP_NUM_THREADS=2", "MKL_NUM_THREADS=2", f"HIQARL_ROOT={REPO_ROOT}",
+                f"MENAGERIE_ROOT={Path(os.environ['MENAGERIE_ROOT']).absolute()}"} <= set(env)
+    assert "\nexport HIQARL_SETUP=ran\n\ncase" in text  # setup last before the task
     ran = run_array_task(text, 6)
     assert ran.returncode == 1 and "no task for array index 6" in ran.stderr
     assert "submitted nothing" in capsys.readouterr().out
@@ -96,13 +104,13 @@ def test_slurm_submission_names_an_option_submitit_refuses(tmp_path, monkeypatch
     import submitit
 
     from foundation.config import ConfigError
-    from hiqarl.sweep import submit
+    from hiqarl.sweep import NodeTask, submit
     monkeypatch.setattr(submitit.SlurmExecutor, "affinity", classmethod(lambda cls: 2))
-    monkeypatch.setattr(submitit.SlurmExecutor, "map_array",
+    monkeypatch.setattr(submitit.SlurmExecutor, "_internal_process_submissions",
                         lambda *a, **k: pytest.fail("a refused option reached submission"))
     with pytest.raises(ConfigError, match=r"^SLURM option bogus=1 refused by submitit: "
                                           r"Unavailable parameter\(s\): \['bogus'\]$"):
-        submit(tmp_path, {"time": 5, "bogus": 1}, [["true"]])
+        submit(tmp_path, {"time": 5, "bogus": 1}, [NodeTask(["true"], tmp_path, {})], 30, 3)
 
 
 def test_success_needs_reach_without_collision_or_fall():

@@ -238,13 +238,14 @@ def test_a_corrupt_benchmark_json_names_its_file(tmp_path):
 
 
 def test_a_resubmitted_sweep_skips_tasks_slurm_still_holds(tmp_path, monkeypatch, capsys):
-    """A fake squeue: task 1 of array 77 pending, task 0 gone (finished or failed)."""
+    """A fake squeue (its ``%i|%T|%r|%N|%o|%F|%K`` rows): task 1 of array 77 pending, task 0 gone
+    (finished or failed)."""
     from launchers import sweep
     from hiqarl.sweep import record_submission
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
     squeue = bin_dir / "squeue"
-    squeue.write_text("#!/bin/sh\necho '77_1 PENDING'\n")
+    squeue.write_text("#!/bin/sh\necho '77_1|PENDING|Priority||/x.sbatch|77|1'\n")
     squeue.chmod(0o755)
     monkeypatch.setenv("PATH", f"{bin_dir}:{__import__('os').environ['PATH']}")
     runs = tmp_path / "runs"

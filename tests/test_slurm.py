@@ -217,6 +217,14 @@ def test_a_tiny_array_finishes_with_its_records_and_the_task_environment(
     group = tmp_path / "exp"
     jobs += submitted_ids(group)
     assert len(jobs) == 2
+    # and a run that diverges at once (learning rates of 1e3): a failed task, with its error
+    diverging = ["--backend", "slurm", "--methods", "rarl", "--seeds", "0", "--runs-dir",
+                 str(tmp_path), "--experiment", "diverging", "--time", "10", "--cpus", "1",
+                 "--mem", "1G", *tiny_overrides(locomotion_dir), *[
+                     f"{a}.{k}=1e3" for a in ("protagonist", "adversary")
+                     for k in ("actor_lr", "critic_lr", "lr_alpha")]]
+    assert sweep.main(diverging) == 0
+    jobs += submitted_ids(tmp_path / "diverging")
     # a probe of what a task sees on its node, without this session's variables
     probe = ("import json, os, torch; from pathlib import Path; out = Path(os.environ['PROBE']); "
              "(out / 'seen.json').write_text(json.dumps({"
@@ -229,6 +237,11 @@ def test_a_tiny_array_finishes_with_its_records_and_the_task_environment(
                     [NodeTask([sys.executable, "-c", probe], tmp_path / "probe", env)], 30, 1)
     jobs += ids
     wait_for_jobs(jobs)
+    [failed] = read_attempts(tmp_path / "diverging" / "rarl" / "seed-0")
+    assert failed["outcome"] == "failed" and failed["exit_code"] == 2
+    assert failed["error"].startswith("error: ") and "diverged" in failed["error"]
+    assert status_lines(capsys, *diverging) == {
+        "rarl seed 0": f"failed: attempt 1 on {failed['node']}: {failed['error']}"}
     for method in ("hiqarl", "static"):
         run = group / method / "seed-0"
         assert (run / "done.json").exists() and len(read_log(run / "log.csv")) == 3

@@ -366,10 +366,16 @@ def nearest_obstacle(position: np.ndarray, centres: np.ndarray, halves: np.ndarr
     """For each row of ``position`` (N, 2): the world-frame vector to the closest point of the
     nearest of the boxes ``centres`` (N, M, 2) with half sizes ``halves`` (M, 2), and that
     box's index (0: the moving box; with several, the moving boxes, then the static ones)."""
-    closest = np.minimum(np.maximum(position[:, None], centres - halves), centres + halves)
-    vec = closest - position[:, None]
+    vec = _closest_point_vectors(position, centres, halves)
     nearest = np.argmin(np.linalg.norm(vec, axis=2), axis=1)
     return vec[np.arange(len(position)), nearest], nearest
+
+
+def _closest_point_vectors(position: np.ndarray, centres: np.ndarray, halves: np.ndarray
+                           ) -> np.ndarray:
+    """(N, M, 2): from each robot to the closest point of each box (zero inside one)."""
+    closest = np.minimum(np.maximum(position[:, None], centres - halves), centres + halves)
+    return closest - position[:, None]
 
 
 def nearest_obstacles(position: np.ndarray, centres: np.ndarray, halves: np.ndarray,
@@ -379,8 +385,7 @@ def nearest_obstacles(position: np.ndarray, centres: np.ndarray, halves: np.ndar
     vectors (N, count, 2) and indices (N, count). Where fewer than ``count`` boxes exist, the
     farthest one fills the remaining slots: a padded slot repeats a real box, so it holds no
     invented geometry and never reads as a contact (docs/many_obstacles.md)."""
-    closest = np.minimum(np.maximum(position[:, None], centres - halves), centres + halves)
-    vec = closest - position[:, None]
+    vec = _closest_point_vectors(position, centres, halves)
     order = np.argsort(np.linalg.norm(vec, axis=2), axis=1, kind="stable")[:, :count]
     if order.shape[1] < count:
         order = np.concatenate([order, np.repeat(order[:, -1:], count - order.shape[1], 1)], 1)

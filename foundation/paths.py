@@ -20,7 +20,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from foundation.errors import CheckpointError, RepositoryNotFound
+from foundation.errors import CheckpointError, ConfigError, RepositoryNotFound
 
 ROOT_VARIABLE = "HIQARL_ROOT"
 """The environment variable naming a clone of the repository."""
@@ -59,9 +59,15 @@ def reads_package_data() -> bool:
     return not is_clone() and not os.environ.get(ROOT_VARIABLE)
 
 
-RUNS_DIR = Path.cwd() / "runs" if reads_package_data() else REPO_ROOT / "results" / "runs"
-"""Default folder of the run folders ``<experiment>/<method>/seed-<n>/``: ``results/runs`` of
-the clone, or, without a clone, ``runs`` of the working directory the command started in."""
+RUNS_DIR = Path.cwd() / "runs" if reads_package_data() else REPO_ROOT / "results"
+"""Default folder of the experiments: each experiment's folder ``<experiment>/`` holds its run
+folders ``<method>/seed-<n>/`` beside its tables and figures. ``results`` of the clone (indexed
+by ``results/README.md``), or, without a clone, ``runs`` of the working directory the command
+started in."""
+
+RESERVED_EXPERIMENTS = ("pretrained",)
+"""Names of folders beside the experiments that no experiment may take: ``pretrained`` holds
+the shipped policies and agents (:data:`PRETRAINED_DIR`)."""
 
 
 def require_clone(what: str) -> Path:
@@ -130,5 +136,9 @@ def shown_path(path: str | os.PathLike) -> str:
 
 
 def run_dir(runs_dir: str | os.PathLike, experiment: str, method: str, seed: int) -> Path:
-    """The run folder ``<runs_dir>/<experiment>/<method>/seed-<seed>/``."""
+    """The run folder ``<runs_dir>/<experiment>/<method>/seed-<seed>/``; an experiment named
+    for a reserved folder (:data:`RESERVED_EXPERIMENTS`) raises :class:`ConfigError`."""
+    if experiment in RESERVED_EXPERIMENTS:
+        raise ConfigError(f"--experiment {experiment!r} names the folder of the shipped "
+                          f"artefacts; choose another name (not one of {list(RESERVED_EXPERIMENTS)})")
     return Path(runs_dir) / experiment / method / f"seed-{seed}"

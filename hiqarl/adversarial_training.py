@@ -146,7 +146,7 @@ def _small_sac(**kw) -> SACConfig:
 _QUICK_ENV = dataclasses.replace(NavigationEnvConfig(), episode_s=12.0)
 
 PRESETS: dict[str, AdversarialTrainConfig] = {
-    # Minutes per run on one core (~6 s per iteration): the whole pipeline and the first steps
+    # Minutes per run on one core (docs/performance.md): the whole pipeline and the first steps
     # of learning, not the paper's numbers.
     "quick": AdversarialTrainConfig(
         iterations=30, env=_QUICK_ENV, protagonist=_small_sac(), adversary=_small_sac(),
@@ -175,7 +175,7 @@ LOG_FIELDS = ["iteration", "episodes", "env_steps", "wall_s", "success_rate",
 
 
 class AdversarialTrainer:
-    """Owns one run folder ``results/runs/<experiment>/<method>/seed-<n>/``."""
+    """Owns one run folder ``results/<experiment>/<method>/seed-<n>/``."""
 
     def __init__(self, cfg: AdversarialTrainConfig, run_dir: str | Path):
         cfg = cfg.resolved()

@@ -3,8 +3,8 @@
 Reads each run's stored evaluation (``benchmark.json``, or another protocol's file) and gives,
 per method, the success rate over seeds with its intervals, each seed's Wilson interval, the
 tests against Hi-QARL (:mod:`hiqarl.success_statistics`), the pooled episode outcomes, the
-calibration protagonists' rows and the cross-play table. ``results/make_table.py`` and
-``results/make_ablation_table.py`` print these; nothing here trains or evaluates.
+calibration protagonists' rows and the cross-play table. ``hiqarl table`` and
+``hiqarl ablation-table`` print these; nothing here trains or evaluates.
 """
 from __future__ import annotations
 

@@ -40,8 +40,8 @@ class LocomotionTrainConfig:
     """PPO hyper-parameters (Table 1)."""
     n_envs: int = 128
     """Environments stepped together, one batched policy call per step (128, not 64: more
-    physics per call amortises the Python around it; with the 3 x 128 actor the
-    collection/physics ratio is ~0.875 instead of ~0.82, launchers/measure_locomotion_speed.py)."""
+    physics per call amortises the Python around it; launchers/measure_locomotion_speed.py
+    measures the collection against physics alone, docs/performance.md)."""
     steps_per_env: int = 16
     """Steps per environment per iteration: batch = n_envs * steps_per_env (Table 1: 2048)."""
     total_env_steps: int = 25_000_000
@@ -98,7 +98,7 @@ LOG_FIELDS = (["iteration", "env_steps", "wall_s", "steps_per_s", "episodes", "m
 
 
 class LocomotionTrainer:
-    """Owns one run folder ``results/runs/locomotion/ppo/seed-<n>/``."""
+    """Owns one run folder ``results/locomotion/ppo/seed-<n>/``."""
 
     def __init__(self, cfg: LocomotionTrainConfig, run_dir: str | Path, extend: bool = False):
         cfg.validate()

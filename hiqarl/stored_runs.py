@@ -1,4 +1,4 @@
-"""Reading stored run folders results/runs/<experiment>/<method>/seed-<n>/ (table and plots)."""
+"""Reading stored run folders ``<experiment>/<method>/seed-<n>/`` (tables and plots)."""
 from __future__ import annotations
 
 import csv
@@ -10,7 +10,7 @@ from typing import Any
 
 from foundation.config import from_dict, to_dict
 from foundation.errors import StoredRunsError
-from foundation.paths import REPO_ROOT
+from foundation.paths import ROOT_VARIABLE, reads_package_data
 from hiqarl.methods import METHODS
 
 METHOD_ORDER = ("static", "random", "rarl", "hiqarl")
@@ -25,18 +25,23 @@ LABELS = {"static": "Static", "random": "Random", "rarl": "RARL", "hiqarl": "Hi-
 
 def run_folders(group: Path) -> dict[str, list[Path]]:
     """Finished run folders (those with ``done.json``) per method, sorted by seed, of one
-    experiment; unfinished ones (still training, or stopped) are named on stderr and left out,
-    so that a table or a figure never mixes a partial training log in."""
+    experiment; unfinished ones (still training, or stopped) are named in one line on stderr and
+    left out, so that a table or a figure never mixes a partial training log in."""
     if not group.is_dir():
-        raise StoredRunsError(f"{group} is not a results folder of an experiment")
-    out = {}
+        raise StoredRunsError(f"{group} is not a results folder of an experiment" + (
+            " (without a clone, experiments are read from ./runs; the paper's stored results "
+            f"are read from a clone: set {ROOT_VARIABLE} to one, or --runs-dir to its results)"
+            if reads_package_data() else ""))
+    out, unfinished = {}, []
     for m in METHOD_ORDER:
         runs = sorted((group / m).glob("seed-*"), key=lambda p: int(p.name.split("-")[1]))
         finished = [run for run in runs if (run / "done.json").is_file()]
-        for run in sorted(set(runs) - set(finished)):
-            print(f"leaving out {run}: not finished (no done.json)", file=sys.stderr)
+        unfinished += [run for run in runs if run not in finished]
         if finished:
             out[m] = finished
+    if unfinished:
+        print(f"leaving out {len(unfinished)} unfinished run(s) of {group} (no done.json): "
+              + ", ".join(str(run.relative_to(group)) for run in unfinished), file=sys.stderr)
     check_one_config(group, [r for runs in out.values() for r in runs])
     return out
 
@@ -132,17 +137,3 @@ def _number(text: str) -> float:
         return float(text)
     except (TypeError, ValueError):
         return float("nan")
-
-
-def experiment_arguments(doc: str, argv: list[str] | None) -> tuple[Path, str, Path]:
-    """The table and plot scripts' command line: the experiment's folder, its name and the
-    output folder (default results/<experiment>/)."""
-    import argparse
-    parser = argparse.ArgumentParser(description=doc,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--experiment", default="quick")
-    parser.add_argument("--runs-dir", type=Path, default=REPO_ROOT / "results" / "runs")
-    parser.add_argument("--output-dir", type=Path, default=None)
-    args = parser.parse_args(argv)
-    return (args.runs_dir / args.experiment, args.experiment,
-            args.output_dir or REPO_ROOT / "results" / args.experiment)

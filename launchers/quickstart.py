@@ -1,9 +1,12 @@
 """The README's main job: one `quick` Hi-QARL run, evaluated on the benchmark, drawn from above.
 
-    python launchers/quickstart.py [--seed 0] [--episodes 10] [--output results/quickstart] \
+    hiqarl quickstart [--seed 0] [--episodes 10] [--output DIR] \
         [key=value ...]   # overrides of the quick preset, as train.py takes them
 
-1. trains Hi-QARL with the ``quick`` preset for one seed (about 6 minutes on one core) into
+``--output`` defaults to ``quickstart`` in the runs folder (the clone's ``results/``, or
+``./runs`` without a clone).
+
+1. trains Hi-QARL with the ``quick`` preset for one seed into
    ``<output>/runs/quick/hiqarl/seed-<n>/`` (resumes an interrupted run, skips a finished one);
 2. evaluates its protagonist on the benchmark maze against the shipped benchmark adversary
    (``results/pretrained/benchmark_adversary``), ``--episodes`` episodes with the fixed
@@ -15,13 +18,12 @@ and ``play_navigation.py --benchmark``.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 from agents.locomotion_policy import LocomotionPolicy
 from foundation.errors import ConfigError
-from foundation.paths import REPO_ROOT
+from foundation.paths import RUNS_DIR
 from hiqarl.adversarial_training import trainer_for
 from hiqarl.benchmark import (
     BENCHMARK_ADVERSARY,
@@ -29,17 +31,16 @@ from hiqarl.benchmark import (
     evaluate_experiment,
     load_adversary,
 )
-from hiqarl.command_arguments import reports_refusals
+from hiqarl.command_arguments import CommandParser, reports_refusals
 from hiqarl.episode_playback import draw_episode, play_episode
 
 
 @reports_refusals
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = CommandParser(__doc__)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--episodes", type=int, default=10)
-    parser.add_argument("--output", type=Path, default=REPO_ROOT / "results" / "quickstart")
+    parser.add_argument("--output", type=Path, default=RUNS_DIR / "quickstart")
     parser.add_argument("overrides", nargs="*", help="quick-preset overrides key=value")
     args = parser.parse_args(argv)
     runs = args.output / "runs"

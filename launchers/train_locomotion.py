@@ -3,8 +3,9 @@
     python launchers/train_locomotion.py --config paper --seed 0 [key=value ...]
         [--run-dir DIR] [--export results/pretrained/locomotion]
 
-Writes results/runs/locomotion/ppo/seed-<n>/ (config.json, run_info.json, log.csv,
-checkpoint.pkl, policy/). Rerunning the same command resumes a killed run and skips a finished one.
+Writes the run folder ``locomotion/ppo/seed-<n>/`` of the runs folder (the clone's ``results/``,
+or ``./runs`` without a clone), or ``--run-dir``: config.json, run_info.json, log.csv,
+checkpoint.pkl, policy/. Rerunning the same command resumes a killed run and skips a finished one.
 Bad input (an unknown key, a seed that is not a non-negative integer, no Menagerie model, unstable
 simulation options) is refused in one line before anything is written.
 """
@@ -17,10 +18,11 @@ import sys
 from pathlib import Path
 
 from environments.locomotion import Go1Locomotion
+from foundation.atomic_io import atomic_write_folder
 from foundation.config import override, parse_overrides, parse_seed
 from foundation.errors import HiqarlError
-from foundation.paths import REPO_ROOT
-from hiqarl.command_arguments import reports_refusals
+from foundation.paths import RUNS_DIR
+from hiqarl.command_arguments import CommandParser, reports_refusals
 from hiqarl.locomotion_training import (
     PRESETS,
     LocomotionTrainConfig,
@@ -30,8 +32,7 @@ from hiqarl.locomotion_training import (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = CommandParser(__doc__)
     parser.add_argument("--config", default="quick", help=f"preset: {sorted(PRESETS)}")
     parser.add_argument("--seed", default="0", help="a non-negative integer")
     parser.add_argument("--run-dir", type=Path, default=None)
@@ -54,7 +55,7 @@ def resolve_config(args: argparse.Namespace) -> LocomotionTrainConfig:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     cfg = resolve_config(args)
-    run_dir = args.run_dir or REPO_ROOT / "results" / "runs" / "locomotion" / "ppo" / f"seed-{cfg.seed}"
+    run_dir = args.run_dir or RUNS_DIR / "locomotion" / "ppo" / f"seed-{cfg.seed}"
     if args.extend or not (Path(run_dir) / "done.json").exists():
         # the Menagerie model and the simulation options, before the run folder is created
         Go1Locomotion(cfg.env, n_envs=1, seed=cfg.seed)
@@ -71,11 +72,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(f"done: {summary}")
     if args.export:
-        try:
-            shutil.copytree(run_dir / "policy", args.export, dirs_exist_ok=True)
+        def write(folder: Path) -> None:
+            shutil.copytree(run_dir / "policy", folder, dirs_exist_ok=True)
             for name in ("config.json", "run_info.json"):
-                shutil.copyfile(run_dir / name, args.export / f"train_{name}")
-            (args.export / "COMMAND").write_text(" ".join(shlex.quote(c) for c in command) + "\n")
+                shutil.copyfile(run_dir / name, folder / f"train_{name}")
+            (folder / "COMMAND").write_text(" ".join(shlex.quote(c) for c in command) + "\n")
+        try:  # into a sibling folder, renamed into place: never a half-copied export
+            atomic_write_folder(args.export, write)
         except OSError as err:
             print(f"error: cannot export the policy to {args.export}: {err}", file=sys.stderr)
             return 2

@@ -1,16 +1,11 @@
 """The learner comparison reads finished runs only and averages the logs' last iterations."""
 import json
 import math
-import runpy
 
 import pytest
 
 from foundation.errors import StoredRunsError
-from foundation.paths import REPO_ROOT
-
-_SCRIPT = runpy.run_path(str(REPO_ROOT / "results" / "compare_learners.py"), run_name="as_module")
-compare, markdown = _SCRIPT["compare"], _SCRIPT["markdown"]
-differences = _SCRIPT["differences"]
+from hiqarl.learner_comparison import compare, differences, markdown
 
 
 def stored_run(folder, success, returns, done=True):

@@ -18,10 +18,7 @@ def test_pairs_meet_the_next_other_seed_of_each_learning_adversary():
 
 
 def test_cross_play_command_and_table(train_tiny, tmp_path, capsys):
-    import runpy
-
-    from foundation.paths import REPO_ROOT
-    from launchers import cross_play
+    from launchers import cross_play, make_table
     for method in ("rarl", "hiqarl"):
         for seed in (0, 1):
             train_tiny(method, seed)
@@ -42,8 +39,7 @@ def test_cross_play_command_and_table(train_tiny, tmp_path, capsys):
             {"success": True, "collided": False, "fell": False, "reached": True,
              "timeout": False}, {"success": False, "collided": False, "fell": False,
                                  "reached": False, "timeout": True}]}))
-    main = runpy.run_path(str(REPO_ROOT / "results" / "make_table.py"), run_name="x")["main"]
-    assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
+    assert make_table.main(["--experiment", "exp", "--runs-dir", str(tmp_path),
                  "--output-dir", str(tmp_path / "out")]) == 0
     table = (tmp_path / "out" / "table.md").read_text()
     assert "| Protagonist | RARL adversary | Hi-QARL (ours) adversary |" in table

@@ -65,8 +65,9 @@ def run_installed(site, code, root=None):
 
 
 def test_without_the_clone_what_needs_it_says_so_in_one_line(installed):
-    """The stored results' tables, and the shipped folders of which no copy is installed (the
-    pool adversary), need a clone: refused in one line before anything is written."""
+    """The paper's stored results, and the shipped folders of which no copy is installed (the
+    pool adversary), need a clone: refused in one line before anything is written. (Tables of
+    one's own runs in ./runs need none: the wheel's test makes one.)"""
     runs = installed.parent / "runs"
     table = run_installed(installed, "import hiqarl, sys; from launchers.cli import main; "
                           "print(hiqarl.__file__); sys.exit(main(['table', '--experiment', "
@@ -74,8 +75,8 @@ def test_without_the_clone_what_needs_it_says_so_in_one_line(installed):
     assert table.returncode == 2
     assert table.stdout.strip().startswith(str(installed))  # the installed copy, not the clone
     lines = table.stderr.strip().splitlines()
-    assert len(lines) == 1 and "hiqarl table is read from the repository" in lines[0]
-    assert "set HIQARL_ROOT to a clone" in lines[0]
+    assert len(lines) == 1 and f"{runs / 'paper'} is not a results folder" in lines[0]
+    assert "the paper's stored results are read from a clone: set HIQARL_ROOT" in lines[0]
     pool = run_installed(installed, "import sys; from launchers.cli import main; sys.exit(main("
                          "['evaluate', '--experiment', 'x', '--protocol', 'benchmark-pool']))")
     lines = pool.stderr.strip().splitlines()
@@ -209,6 +210,8 @@ def test_a_wheel_in_a_fresh_environment_runs_without_a_clone(fresh_env, tmp_path
     cfg = dataclasses.replace(BenchmarkConfig(), episodes=1)
     stored = json.loads((trained / "benchmark.json").read_text())
     assert stored["settings"] == benchmark_settings(cfg, ADVERSARY)  # named as the clone's
+    table = run(hiqarl_command, "table", "--experiment", "exp")  # tables of ./runs, no clone
+    assert "| Static |" in table.stdout and (work / "runs/exp/table.md").is_file()
     walker = json.loads((work / "runs/exp/calibration/swerve/benchmark.json").read_text())
     assert walker["settings"]["locomotion_policy"] == "results/pretrained/locomotion"
     assert walker["settings"]["adversary_sha256"] == hashlib.sha256(

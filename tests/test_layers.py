@@ -1,7 +1,8 @@
 """The package's layers import downwards only, and no module imports itself through others.
 
-Layers, bottom up: foundation -> environments -> agents -> hiqarl (experiment layer) ->
-launchers and results. A launcher imports no other launcher. Read from the source with ``ast``
+Layers, bottom up: foundation -> environments -> agents -> hiqarl (experiment layer, with the
+tables and plots read from stored results) -> launchers. A launcher imports no other launcher.
+Read from the source with ``ast``
 (imports inside functions included), so nothing is executed.
 """
 import ast
@@ -11,8 +12,7 @@ import pytest
 
 from foundation.paths import REPO_ROOT
 
-LAYERS = {"foundation": 0, "environments": 1, "agents": 2, "hiqarl": 3, "launchers": 4,
-          "results": 4}
+LAYERS = {"foundation": 0, "environments": 1, "agents": 2, "hiqarl": 3, "launchers": 4}
 
 
 def project_modules() -> dict[str, Path]:

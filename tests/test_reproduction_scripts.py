@@ -2,7 +2,6 @@
 success computation, and the table and plot scripts on a small results folder built here."""
 import json
 import os
-import runpy
 import subprocess
 import sys
 from pathlib import Path
@@ -11,11 +10,8 @@ import pytest
 
 from foundation.paths import REPO_ROOT
 from hiqarl.benchmark import success_rate
-from launchers import sweep, train
-
-
-def script(name):
-    return runpy.run_path(str(REPO_ROOT / "results" / name), run_name="as_module")
+from hiqarl import adversary_curves, training_plots
+from launchers import make_plots, make_table, plot_adversary_curves, sweep, train
 
 
 def test_train_refuses_unknown_method_key_and_seed(tmp_path, capsys):
@@ -153,7 +149,7 @@ def make_results(root: Path, rates: dict[str, list[float]], iterations: int = 4)
 def test_table_numbers_by_hand(tmp_path):
     make_results(tmp_path, {"hiqarl": [0.2, 0.4, 0.6], "rarl": [0.1, 0.1, 0.1], "static": [0.0],
                             "random": [0.0, 0.0, 0.0, 1.0]})
-    main = script("make_table.py")["main"]
+    main = make_table.main
     assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
                  "--output-dir", str(tmp_path / "out")]) == 0
     table = json.loads((tmp_path / "out" / "table.json").read_text())
@@ -193,7 +189,7 @@ def test_table_numbers_by_hand(tmp_path):
 def test_unfinished_runs_are_left_out_of_table_and_figures(tmp_path, capsys):
     group = make_results(tmp_path, {"hiqarl": [0.2, 0.4], "rarl": [0.1]})
     (group / "hiqarl" / "seed-1" / "done.json").unlink()  # still training
-    main = script("make_table.py")["main"]
+    main = make_table.main
     assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
                  "--output-dir", str(tmp_path / "out")]) == 0
     table = json.loads((tmp_path / "out" / "table.json").read_text())
@@ -207,7 +203,7 @@ def test_table_refuses_runs_of_different_configs(tmp_path, capsys):
     group = make_results(tmp_path, {"hiqarl": [0.2, 0.4]})
     (group / "hiqarl" / "seed-1" / "config.json").write_text(
         json.dumps({"method": "hiqarl", "seed": 1, "x": 2}))
-    main = script("make_table.py")["main"]
+    main = make_table.main
     assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
                  "--output-dir", str(tmp_path / "out")]) == 2
     assert "different configs" in capsys.readouterr().err
@@ -220,7 +216,7 @@ def test_table_refuses_runs_evaluated_under_different_settings(tmp_path, capsys)
         (group / method / f"seed-{seed}" / "best_response.json").write_text(json.dumps(
             {"success_rate": 0.1, "episodes": episodes(0.1),
              "settings": {"episodes": 10, "best_response": {"episodes": episodes_trained}}}))
-    main = script("make_table.py")["main"]
+    main = make_table.main
     args = ["--experiment", "exp", "--runs-dir", str(tmp_path), "--output-dir", str(tmp_path / "o")]
     assert main(args) == 2
     err = capsys.readouterr().err
@@ -256,13 +252,12 @@ def test_config_sections_a_method_never_reads_may_differ(tmp_path):
 
 def test_plots_from_stored_logs(tmp_path):
     make_results(tmp_path, {"hiqarl": [0.2, 0.4], "rarl": [0.1, 0.1]})
-    ns = script("make_plots.py")
-    assert ns["main"](["--experiment", "exp", "--runs-dir", str(tmp_path),
+    assert make_plots.main(["--experiment", "exp", "--runs-dir", str(tmp_path),
                        "--output-dir", str(tmp_path / "fig")]) == 0
     for name in ("online_success_rate", "adversary_entropy", "hiqarl_temperature"):
         for ext in ("png", "pdf"):
             assert (tmp_path / "fig" / f"{name}.{ext}").stat().st_size > 1000
-    x, values = ns["curves"](sorted((tmp_path / "exp" / "hiqarl").glob("seed-*")), "success_rate")
+    x, values = training_plots.curves(sorted((tmp_path / "exp" / "hiqarl").glob("seed-*")), "success_rate")
     assert list(x) == [1, 2, 3, 4]
     assert values.mean(axis=0) == pytest.approx([0.105, 0.205, 0.305, 0.405])
 
@@ -345,7 +340,7 @@ def test_every_protocol_with_stored_outcomes_gets_its_table(tmp_path, capsys):
         json.dumps({"success_rate": 0.0, "episodes": episodes(0.0)}))
     (group / "hiqarl" / "seed-1" / "best_response_zero_sum.json").write_text(
         json.dumps({"success_rate": 0.1, "episodes": episodes(0.1)}))
-    main = script("make_table.py")["main"]
+    main = make_table.main
     out = tmp_path / "out"
     assert main(["--experiment", "exp", "--runs-dir", str(tmp_path), "--output-dir", str(out)]) == 0
     assert ("also wrote table-validation-pool.md, table-best-response.md, "
@@ -389,7 +384,7 @@ def test_calibration_protagonists_are_rows_of_the_table(tmp_path):
         folder.mkdir(parents=True)
         (folder / "benchmark.json").write_text(json.dumps({"success_rate": rate,
                                                            "episodes": episodes(rate)}))
-    main = script("make_table.py")["main"]
+    main = make_table.main
     assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
                  "--output-dir", str(tmp_path / "out")]) == 0
     # Wilson, 3 of 10: centre (0.3 + z^2/20) / (1 + z^2/10) = 0.3555, half-width 0.2477
@@ -412,7 +407,7 @@ def test_calibration_of_other_benchmark_settings_is_left_out(tmp_path, capsys):
         (group / "calibration" / name).mkdir(parents=True)
         (group / "calibration" / name / "benchmark.json").write_text(json.dumps(
             {"settings": settings, "success_rate": 0.3, "episodes": episodes(0.3)}))
-    main = script("make_table.py")["main"]
+    main = make_table.main
     assert main(["--experiment", "exp", "--runs-dir", str(tmp_path),
                  "--output-dir", str(tmp_path / "out")]) == 0
     table = (tmp_path / "out" / "table.md").read_text()
@@ -440,26 +435,24 @@ def test_success_by_protocol_figure(tmp_path):
     (group / "calibration" / "swerve").mkdir(parents=True)
     (group / "calibration" / "swerve" / "benchmark.json").write_text(
         json.dumps({"success_rate": 0.6, "episodes": episodes(0.6)}))
-    ns = script("make_plots.py")
-    results = ns["protocol_results"](group)
+    results = training_plots.protocol_results(group)
     assert results == {"fixed benchmark": {"RARL": [0.1, 0.1], "Hi-QARL (ours)": [0.2, 0.4],
                                            "Swerver (scripted)": [0.6, 10]},
                        "best response": {"Hi-QARL (ours)": [0.0, 0.1]},
                        "zero-sum best response": {"RARL": [0.0]}}
-    paths = ns["protocol_figure"](group, tmp_path / "fig")
+    paths = training_plots.protocol_figure(group, tmp_path / "fig")
     assert [p.name for p in paths] == ["success_by_protocol.png", "success_by_protocol.pdf"]
     assert all(p.stat().st_size > 1000 for p in paths)
     empty = make_results(tmp_path / "other", {"rarl": [0.1]})
     for run in empty.glob("*/seed-*"):
         (run / "benchmark.json").unlink()
-    assert ns["protocol_figure"](empty, tmp_path / "fig2") == []  # nothing evaluated: no figure
+    assert training_plots.protocol_figure(empty, tmp_path / "fig2") == []  # nothing evaluated: no figure
 
 
 def test_adversary_curves_from_a_pool_log_and_a_best_response(tmp_path, capsys):
-    ns = script("plot_adversary_curves.py")
     # the means of 3 consecutive values of 1, 2, 4, 8: (1 + 2 + 4) / 3 and (2 + 4 + 8) / 3
-    assert ns["moving_average"]([1, 2, 4, 8], 3) == pytest.approx([7 / 3, 14 / 3])
-    assert ns["moving_average"]([1, 2], 20) == pytest.approx([1.5])  # shorter: its mean
+    assert adversary_curves.moving_average([1, 2, 4, 8], 3) == pytest.approx([7 / 3, 14 / 3])
+    assert adversary_curves.moving_average([1, 2], 20) == pytest.approx([1.5])  # shorter: its mean
     adversary = tmp_path / "adv"
     adversary.mkdir()
     rows = ["episode,adversary_return,collided,reached,protagonist_success,protagonist"]
@@ -467,7 +460,7 @@ def test_adversary_curves_from_a_pool_log_and_a_best_response(tmp_path, capsys):
              for i in range(1, 9)]
     (adversary / "train_log.csv").write_text("\n".join(rows) + "\n")
     (adversary / "config.json").write_text(json.dumps({"plateau_episode": None}))
-    curve = ns["adversary_curve"](adversary)
+    curve = adversary_curves.adversary_curve(adversary)
     assert [r["protagonist"] for r in curve["rows"][:2]] == ["straight", "runs/pool/rarl/seed-100"]
     assert curve["rows"][3]["adversary_return"] == 2.0 and curve["plateau_episode"] is None
     group = make_results(tmp_path, {"rarl": [0.1]})
@@ -475,17 +468,17 @@ def test_adversary_curves_from_a_pool_log_and_a_best_response(tmp_path, capsys):
     (run / "best_response.json").write_text(json.dumps({
         "success_rate": 0.0, "episodes": [], "plateau_episode": 2,
         "learning_curve": [{"episode": i, "adversary_return": float(i)} for i in (1, 2, 3)]}))
-    assert ns["adversary_curve"](run)["label"] == "best response to rarl seed-0"
+    assert adversary_curves.adversary_curve(run)["label"] == "best response to rarl seed-0"
     (run / "best_response_zero_sum.json").write_text((run / "best_response.json").read_text())
-    zero_sum = ns["adversary_curve"](run / "best_response_zero_sum.json")
+    zero_sum = adversary_curves.adversary_curve(run / "best_response_zero_sum.json")
     assert zero_sum["label"] == "zero-sum best response to rarl seed-0"
     assert [r["adversary_return"] for r in zero_sum["rows"]] == [1.0, 2.0, 3.0]
-    assert ns["main"]([str(adversary), str(run), "--window", "2",
+    assert plot_adversary_curves.main([str(adversary), str(run), "--window", "2",
                        "--output-dir", str(tmp_path / "fig")]) == 0
     assert all((tmp_path / "fig" / f"adversary_curves.{e}").stat().st_size > 1000
                for e in ("png", "pdf"))
     capsys.readouterr()
-    assert ns["main"]([str(tmp_path), "--output-dir", str(tmp_path / "fig2")]) == 2
+    assert plot_adversary_curves.main([str(tmp_path), "--output-dir", str(tmp_path / "fig2")]) == 2
     assert "holds neither train_log.csv" in capsys.readouterr().err
     assert not (tmp_path / "fig2").exists()
-    assert ns["main"]([str(run), "--window", "0"]) == 2
+    assert plot_adversary_curves.main([str(run), "--window", "0"]) == 2

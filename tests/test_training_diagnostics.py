@@ -105,7 +105,7 @@ def test_the_committed_healthy_logs_stay_well_inside_the_value_limits():
     from foundation.paths import REPO_ROOT
     from hiqarl.adversarial_training import AdversarialTrainConfig, beyond_rewards, value_limits
     rows, worst = 0, 0.0
-    for log in sorted((REPO_ROOT / "results" / "runs").glob("*/*/seed-*/log.csv")):
+    for log in sorted((REPO_ROOT / "results").glob("*/*/seed-*/log.csv")):
         stored = json.loads((log.parent / "config.json").read_text())
         cfg = from_dict(AdversarialTrainConfig, stored)
         limits = value_limits(cfg.env)

@@ -2,7 +2,6 @@
 record of benchmark episodes and the ablation table, against values worked out by hand."""
 import dataclasses
 import json
-import runpy
 
 import numpy as np
 import pytest
@@ -11,13 +10,12 @@ from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import build_protagonist
 from environments.navigation import Go1Navigation
 from foundation.errors import ConfigError
-from foundation.paths import REPO_ROOT
 from hiqarl.benchmark import (BENCHMARK_ADVERSARY, BENCHMARK_ENV, BenchmarkConfig, as_played_by,
                               evaluate_protagonist, load_adversary, nearest_switches)
 from hiqarl.benchmark_summary import nearest_switch_summary
 from hiqarl.two_agent_core import TwoAgentCore
 from test_navigation import place_robot  # pytest puts tests/ on the import path
-from launchers import evaluate, train
+from launchers import evaluate, make_ablation_table, train
 
 SHORT_ENV = dataclasses.replace(BENCHMARK_ENV, episode_s=1.0)
 
@@ -180,10 +178,10 @@ def write_arm(root, name, frame, rates, train_success):
 def test_ablation_table_by_hand(tmp_path):
     write_arm(tmp_path, "arm-world", "world", [0.2, 0.4], 0.9)
     write_arm(tmp_path, "arm-room", "room", [0.6, 0.8], 0.8)
-    main = runpy.run_path(str(REPO_ROOT / "results" / "make_ablation_table.py"), run_name="x")["main"]
+    main = make_ablation_table.main
     assert main(["--experiments", "arm-world", "arm-room", "--runs-dir", str(tmp_path),
                  "--output-dir", str(tmp_path / "out")]) == 0
-    table = json.loads((tmp_path / "out" / "validation.json").read_text())
+    table = json.loads((tmp_path / "out" / "ablation-validation.json").read_text())
     world, room = table["arms"]
     assert world["differs_by"] == {} and room["differs_by"] == {"env.position_frame": "room"}
     r = room["methods"]["static"]
@@ -200,13 +198,13 @@ def test_ablation_table_by_hand(tmp_path):
     # before; changes per s: 20 changes over 20 x 100 steps of 0.02 s
     assert r["nearest_switch"] == {"obstacle_collisions": 6, "switch_before_collision": 1.0,
                                    "switches_per_s": pytest.approx(0.5)}
-    md = (tmp_path / "out" / "validation.md").read_text()
+    md = (tmp_path / "out" / "ablation-validation.md").read_text()
     assert "| `arm-room` | env.position_frame=room | Static | 2 x 10 | 0.80 | 0.70 |" in md
     assert "| `arm-room` | Static | 0.00 / 0.30 / 0.00 | 1.00 (6) | 0.50 | 0.00 | 0.00 |" in md
 
 
 def test_ablation_table_refuses_bad_input(tmp_path, capsys):
-    main = runpy.run_path(str(REPO_ROOT / "results" / "make_ablation_table.py"), run_name="x")["main"]
+    main = make_ablation_table.main
     write_arm(tmp_path, "arm-world", "world", [0.2, 0.4], 0.9)
     args = ["--experiments", "arm-world", "--runs-dir", str(tmp_path)]
     assert main(args + ["--protocol", "benchmark"]) == 2  # its runs hold validation.json only

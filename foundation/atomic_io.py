@@ -1,8 +1,9 @@
-"""Atomic writes: a reader never sees a partial file, a crash leaves the old one."""
+"""Atomic writes: a reader never sees a partial file or folder, a crash leaves the old one."""
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any, Callable
@@ -34,6 +35,59 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
 
 def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
     atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
+
+
+def atomic_write_folder(path: str | os.PathLike, writer: Callable[[Path], None]) -> None:
+    """Call ``writer(tmp_folder)`` on a new, empty sibling folder of ``path``, then put that
+    folder in place of ``path``: a crash, a full disk or any error while ``writer`` runs leaves
+    ``path`` as it was (absent, or the complete former folder), never half-written, and no
+    temporary folder behind. The files of a former ``path`` that ``writer`` does not write stay
+    (hard-linked, or copied, into the new folder before the swap).
+
+    The swap is two renames, the former folder aside and the new one in its place; a crash
+    between them leaves both complete as hidden siblings, and the next call puts the former one
+    back before it starts. Temporaries of a writer killed earlier (``.<name>.*.tmp``) go."""
+    path = Path(path)
+    parent = path.parent
+    parent.mkdir(parents=True, exist_ok=True)
+    aside = sorted(parent.glob(f".{path.name}.*.old"))
+    if aside and not path.exists():  # killed between the two renames
+        os.rename(aside.pop(), path)
+    for stale in aside + sorted(parent.glob(f".{path.name}.*.tmp")):
+        shutil.rmtree(stale, ignore_errors=True)
+    tmp = Path(tempfile.mkdtemp(dir=parent, prefix=f".{path.name}.", suffix=".tmp"))
+    try:
+        os.chmod(tmp, 0o777 & ~_umask())  # as mkdir would create it, not mkdtemp's 0700
+        writer(tmp)
+        if path.is_dir():
+            _keep_others(path, tmp)
+        for folder, _, files in os.walk(tmp):
+            for name in files:
+                with open(os.path.join(folder, name), "rb") as fh:
+                    os.fsync(fh.fileno())
+        if path.exists():
+            old = Path(tempfile.mkdtemp(dir=parent, prefix=f".{path.name}.", suffix=".old"))
+            os.rename(path, old)  # onto the empty folder mkdtemp made
+            os.rename(tmp, path)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(tmp, path)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _keep_others(former: Path, new: Path) -> None:
+    """Link (or copy) into ``new`` every file of ``former`` that ``new`` lacks."""
+    for folder, _, files in os.walk(former):
+        target = new / Path(folder).relative_to(former)
+        for name in files:
+            if not (target / name).exists():
+                target.mkdir(parents=True, exist_ok=True)
+                try:
+                    os.link(Path(folder) / name, target / name)
+                except OSError:
+                    shutil.copy2(Path(folder) / name, target / name)
 
 
 def atomic_save_figure(fig: Any, out_dir: str | os.PathLike, name: str) -> list[Path]:

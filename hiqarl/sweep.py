@@ -10,9 +10,11 @@ On SLURM a task runs its training as the child of a :class:`NodeTask`, which rec
 attempt (node, commit, job, outcome) in the run folder's ``attempts.json``. SLURM's warning
 before the time limit (SIGUSR2, :attr:`AttemptTimes.warning_s` before it) reaches the training,
 which stops after its current iteration and checkpoint (:mod:`foundation.stopping`); the task
-is requeued and its next attempt resumes from the checkpoint, until the run is done. A time
-limit too short for an attempt to finish an iteration before that warning is refused at
-submission (:func:`check_time_limit`).
+is requeued and its next attempt resumes from the checkpoint, until the run is done. A
+preemption (SIGTERM, and SLURM requeues the job itself: a partition's ``PreemptMode=REQUEUE``)
+stops the training the same way; the attempt is recorded as ``preempted`` and the requeued job
+resumes it. A time limit too short for an attempt to finish an iteration before that warning is
+refused at submission (:func:`check_time_limit`).
 """
 from __future__ import annotations
 
@@ -301,6 +303,21 @@ def read_attempts(run_dir: str | Path) -> list[dict]:
     return records if isinstance(records, list) else []
 
 
+def slurm_restarts(job_id: str) -> int | None:
+    """How many times SLURM has requeued job ``job_id`` (``scontrol show job``'s ``Restarts``);
+    None where SLURM does not say. A job that SLURM requeues, on a preemption or an operator's
+    ``scontrol requeue``, counts the restart as soon as it sends the job its SIGTERM."""
+    try:
+        done = subprocess.run(["scontrol", "show", "job", "-o", job_id], capture_output=True,
+                              text=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    for word in done.stdout.split() if done.returncode == 0 else []:
+        if word.startswith("Restarts=") and word[len("Restarts="):].isdigit():
+            return int(word[len("Restarts="):])
+    return None
+
+
 def logged_iterations(run_dir: str | Path) -> int:
     """The last iteration the run folder's log holds (0: none)."""
     path = Path(run_dir) / "log.csv"
@@ -319,7 +336,10 @@ class NodeTask:
     :func:`task_environment`, and a record per attempt in the run folder's ``attempts.json``
     (node, commit, SLURM job, iterations, outcome and, for a failure, the training's last line
     on stderr). SLURM's warning (SIGUSR2) and a SIGTERM (preemption, ``scancel``) are passed to
-    the training, which stops after its current iteration and checkpoint.
+    the training, which stops after its current iteration and checkpoint. A training stopped
+    while SLURM requeues its job (a preemption: :func:`slurm_restarts` has grown during the
+    attempt) is recorded as ``preempted``; SLURM starts the job again and the next attempt
+    resumes from the checkpoint.
 
     Submitted through submitit, it is the array task's function: on the warning submitit calls
     :meth:`checkpoint`, which waits for the training to stop and has submitit requeue the task.
@@ -415,8 +435,14 @@ class NodeTask:
         if self._code == 0 and (Path(self.run_dir) / "done.json").exists():
             return "finished", ""
         if self._code in STOPPED_CODES:
-            return "stopped", ""
+            return ("preempted" if self._requeued_by_slurm() else "stopped"), ""
         return "failed", self._last_line or f"the training ended with exit status {self._code}"
+
+    def _requeued_by_slurm(self) -> bool:
+        """Whether SLURM requeued this attempt's job while it ran (a preemption)."""
+        job = os.environ.get("SLURM_JOB_ID")
+        restarts = slurm_restarts(job) if job else None
+        return restarts is not None and restarts > self._record["restart_count"]
 
     def _advanced(self) -> bool:
         return logged_iterations(self.run_dir) > self._record["iteration_start"]
@@ -425,6 +451,8 @@ class NodeTask:
         """After SLURM's warning: requeue a stopped training that advanced (or a finished one:
         its next attempt ends at once), else fail."""
         outcome, error = self._outcome()
+        if outcome == "preempted":  # SLURM requeued it already
+            return outcome, error
         if outcome == "stopped" and not self._advanced():
             return "failed", ("no iteration finished before SLURM's warning: the time limit is "
                               "too short for this run (raise --time)")
@@ -440,6 +468,10 @@ class NodeTask:
         self._end(outcome, error)
         if outcome == "finished":
             return self.run_dir
+        if outcome == "preempted":
+            raise RuntimeError(f"{self.run_dir}: preempted after iteration "
+                               f"{logged_iterations(self.run_dir)}; SLURM requeued the task, which "
+                               "resumes from its checkpoint")
         if outcome == "stopped":
             raise RuntimeError(f"{self.run_dir}: the training stopped on a signal after iteration "
                                f"{logged_iterations(self.run_dir)}; it resumes from its "
@@ -463,7 +495,7 @@ class NodeTask:
         """Run the attempt as the batch shell of the plain sbatch script: SIGUSR2 (SLURM's
         warning, ``--signal=B:USR2@...``) and SIGTERM go to the training; after the warning a
         stopped training that advanced is requeued with ``scontrol requeue``. Returns the exit
-        status: 0 for a finished or requeued run."""
+        status: 0 for a finished, requeued or preempted run."""
         received: list[int] = []
 
         def forward(signum, frame):
@@ -488,7 +520,9 @@ class NodeTask:
                 self._end("failed", f"scontrol requeue {job} failed: {reason}")
                 return 1
             return 0
-        return 0 if outcome == "finished" else (self._code if self._code not in (0, None) else 1)
+        if outcome in ("finished", "preempted"):
+            return 0
+        return self._code if self._code not in (0, None) else 1
 
 
 def _sbatch_line(key: str, value) -> str | None:
@@ -677,7 +711,7 @@ def task_state(task: dict, job: dict | None) -> tuple[str, str]:
     if outcome == "running":
         return "failed", (f"{where} ended without a record (killed: memory, time limit or node "
                           "failure); resubmit to resume it")
-    if outcome in ("stopped", "requeued") or (run / "checkpoint.pkl").exists():
+    if outcome in ("stopped", "requeued", "preempted") or (run / "checkpoint.pkl").exists():
         return "stopped", f"at iteration {logged_iterations(run)}; resubmit to resume it"
     return "not started", ""
 

@@ -9,18 +9,15 @@
     hiqarl <command> --help        (the command's own options)
 
 Each subcommand runs the ``main`` of its launcher (``launchers/<name>.py``, which also runs as a
-script) or of its results script (``results/*.py``, read from the clone: tables and plots are
-made from the stored results there). Only the chosen subcommand's module is imported.
+script). Only the chosen subcommand's module is imported.
 """
 from __future__ import annotations
 
 import importlib
-import runpy
 import sys
 from typing import Callable
 
 from foundation.errors import HiqarlError
-from foundation.paths import require_clone
 
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "quickstart": ("launchers.quickstart", "train, evaluate and draw one quick Hi-QARL run"),
@@ -32,13 +29,13 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
                       "trained against it"),
     "cross-play": ("launchers.cross_play", "each method's protagonists against the other "
                    "methods' adversaries"),
-    "table": ("results/make_table.py", "every protocol's robustness table from stored results"),
-    "plots": ("results/make_plots.py", "the training plots from stored logs"),
-    "ablation-table": ("results/make_ablation_table.py", "experiments that differ by one "
+    "table": ("launchers.make_table", "every protocol's robustness table from stored results"),
+    "plots": ("launchers.make_plots", "the training plots from stored logs"),
+    "ablation-table": ("launchers.make_ablation_table", "experiments that differ by one "
                        "setting, side by side on one protocol"),
-    "adversary-curves": ("results/plot_adversary_curves.py", "the learning curves of the "
+    "adversary-curves": ("launchers.plot_adversary_curves", "the learning curves of the "
                          "benchmark adversaries and best responders"),
-    "compare": ("results/compare_learners.py", "two experiments' learning, seed by seed"),
+    "compare": ("launchers.compare_learners", "two experiments' learning, seed by seed"),
     "play": ("launchers.play_navigation", "play (and film) navigation episodes"),
     "train-locomotion": ("launchers.train_locomotion", "train the PPO locomotion policy"),
     "evaluate-locomotion": ("launchers.evaluate_locomotion", "velocity tracking and falls"),
@@ -53,7 +50,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "measure-navigation-speed": ("launchers.measure_navigation_speed",
                                  "speed: the navigation layer against locomotion alone"),
 }
-"""Subcommand -> (module or results script, one-line description)."""
+"""Subcommand -> (module, one-line description)."""
 
 
 def usage() -> str:
@@ -66,11 +63,7 @@ def usage() -> str:
 
 def command_main(name: str) -> Callable[[list[str]], int | None]:
     """The ``main(argv)`` of subcommand ``name``."""
-    target = SUBCOMMANDS[name][0]
-    if target.endswith(".py"):
-        script = require_clone(f"hiqarl {name}") / target
-        return runpy.run_path(str(script), run_name="hiqarl_command")["main"]
-    return importlib.import_module(target).main
+    return importlib.import_module(SUBCOMMANDS[name][0]).main
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,7 +10,6 @@ With ``--kinds`` only those variants run; an existing ``--output`` file keeps th
 """
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 from pathlib import Path
@@ -25,6 +24,7 @@ from agents.sac import build_stock_sac
 from agents.sac_config import SACConfig
 from environments.gymnasium_env import GymnasiumEnv
 from foundation.atomic_io import atomic_write_json
+from hiqarl.command_arguments import CommandParser
 
 KINDS = ("stock", "fast", "fast+bf16", "fast+compile", "fast+bf16+compile")
 
@@ -45,15 +45,14 @@ def run(kind: str, seed: int, steps: int, eval_every: int) -> list[float]:
     return curve
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+def main(argv: list[str] | None = None) -> None:
+    parser = CommandParser(__doc__)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--steps", type=int, default=10000)
     parser.add_argument("--eval-every", type=int, default=2000)
     parser.add_argument("--kinds", nargs="+", default=list(KINDS), choices=KINDS)
     parser.add_argument("--output", default=None)
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     torch.set_num_threads(1)
     results = {kind: {seed: run(kind, seed, args.steps, args.eval_every) for seed in args.seeds}
                for kind in args.kinds}

@@ -4,7 +4,7 @@
 
 Plays every (protagonist, adversary) pair of the experiment's finished runs in the training room
 of the runs' own config, strict success (:mod:`hiqarl.cross_play`), and writes
-results/runs/<experiment>/cross_play.json; ``hiqarl table`` prints it as a method x method table.
+results/<experiment>/cross_play.json; ``hiqarl table`` prints it as a method x method table.
 """
 from __future__ import annotations
 

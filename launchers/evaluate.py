@@ -1,10 +1,10 @@
 """Evaluate every trained protagonist of an experiment on the benchmark (paper section 5).
 
     python launchers/evaluate.py --experiment quick [--protocol benchmark|benchmark-pool|...]
-        [--episodes 50] [--methods ...] [--force] [--jobs 2]
+        [--episodes N] [--methods ...] [--force] [--jobs 2]
         [--adversary DIR] [--no-calibration | --only-calibration]
 
-For each finished run folder results/runs/<experiment>/<method>/seed-<n>/, loads the protagonist
+For each finished run folder results/<experiment>/<method>/seed-<n>/, loads the protagonist
 from its checkpoint, plays the benchmark episodes against the benchmark adversary (fixed
 evaluation seed: the same episodes for every run) and writes each episode's outcome to
 ``benchmark.json`` in the run folder (atomically). Runs already evaluated with the same settings
@@ -30,7 +30,7 @@ are skipped unless --force. The protocols (``--protocol``, :data:`hiqarl.benchma
 
 ``--adversary`` replaces a protocol's adversary. The calibration protagonists (the scripted
 straight walker and swerver, over the shipped gait) are played on the same episodes into
-results/runs/<experiment>/calibration/<name>/, rows of every table, unless --no-calibration.
+results/<experiment>/calibration/<name>/, rows of every table, unless --no-calibration.
 ``--jobs N`` evaluates N runs at a time in separate processes (each uses one core: the networks
 see one sample per call).
 """

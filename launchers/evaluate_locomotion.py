@@ -13,7 +13,6 @@ PNG of commanded against achieved velocities for the first episode.
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import sys
 from pathlib import Path
@@ -22,12 +21,12 @@ from agents.locomotion_policy import LocomotionPolicy
 from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import CheckpointError
 from foundation.config import ConfigError
+from hiqarl.command_arguments import CommandParser
 from hiqarl.locomotion_evaluation import PROFILES, evaluate_locomotion, plot_trace
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = CommandParser(__doc__)
     parser.add_argument("--policy", type=Path, required=True, help="policy folder")
     parser.add_argument("--profile", choices=sorted(PROFILES), default="default")
     parser.add_argument("--limit-command-rate", action="store_true")

@@ -3,14 +3,17 @@
 # (tests/test_slurm.py) and for trying `hiqarl sweep --backend slurm` without a cluster.
 #
 # Installs Debian's slurm-wlm and munge with apt-get where they are missing, writes
-# /etc/slurm/slurm.conf (one node with this machine's CPUs and memory, one partition `debug`,
-# select/cons_tres, proctrack/linuxproc, task/none, no accounting, 120 s between a job's SIGTERM
-# and its SIGKILL) and starts what is not
-# running. slurmd starts under `nice -n 5`, so every job it runs does too: a SLURM test then
-# yields to the machine's other work. Safe to run again: a SLURM that already answers is left
-# as it is, an existing slurm.conf this script did not write is never touched. Needs root (or
-# password-less sudo) and apt-get; where it cannot start SLURM it says why in one line on
-# stderr and exits 1.
+# /etc/slurm/slurm.conf (one node with this machine's CPUs and memory, select/cons_tres,
+# proctrack/linuxproc, task/none, no accounting, 120 s between a job's SIGTERM and its SIGKILL)
+# and starts what is not running. Two partitions share the node: `debug`, the default, and
+# `urgent`, of a higher PriorityTier, whose jobs preempt those of `debug` when they need its CPUs
+# (PreemptType=preempt/partition_prio, PreemptMode=REQUEUE: a preempted job gets SIGTERM, then
+# SIGKILL 120 s later, and SLURM requeues it). slurmd starts under `nice -n 5`, so every job it
+# runs does too: a SLURM test then yields to the machine's other work. Safe to run again: a SLURM
+# that already answers with this config is left as it is, one of an older config of this script
+# is restarted with the new one, an existing slurm.conf this script did not write is never
+# touched. Needs root (or password-less sudo) and apt-get; where it cannot start SLURM it says
+# why in one line on stderr and exits 1.
 set -uo pipefail
 
 MARK="# written by hiqarl launchers/local_slurm.sh"
@@ -49,8 +52,12 @@ MpiDefault=none
 ReturnToService=2
 # a cancelled or preempted training ends its iteration and writes its checkpoint before SIGKILL
 KillWait=120
+# jobs of a higher PriorityTier partition preempt those of a lower one: requeued, not suspended
+PreemptType=preempt/partition_prio
+PreemptMode=REQUEUE
 NodeName=$NODE NodeAddr=127.0.0.1 CPUs=$CPUS RealMemory=$MEMORY State=UNKNOWN
-PartitionName=debug Nodes=ALL Default=YES MaxTime=INFINITE State=UP
+PartitionName=debug Nodes=ALL Default=YES MaxTime=INFINITE State=UP PriorityTier=1
+PartitionName=urgent Nodes=ALL MaxTime=INFINITE State=UP PriorityTier=2 PreemptMode=OFF
 EOF
 }
 
@@ -126,7 +133,7 @@ running /run/slurmd.pid || root nice -n $((5 - $(nice))) slurmd || fail "slurmd 
 
 for _ in $(seq 60); do
   case "$(node_state)" in
-    idle*|mixed*|allocated*|completing*) say "SLURM up: node $NODE, $CPUS CPUs, ${MEMORY} MB, partition debug"; exit 0 ;;
+    idle*|mixed*|allocated*|completing*) say "SLURM up: node $NODE, $CPUS CPUs, ${MEMORY} MB, partitions debug and urgent (preempts debug)"; exit 0 ;;
     down*|drain*) root scontrol update nodename="$NODE" state=resume >/dev/null 2>&1 ;;
   esac
   sleep 1

@@ -17,7 +17,6 @@ of the per-round ratios (with their quartiles), measured in this one run.
 """
 from __future__ import annotations
 
-import argparse
 import statistics
 import sys
 import time
@@ -28,6 +27,7 @@ import torch
 from agents.locomotion_policy import load_trained_agent
 from agents.ppo import build_ppo_agent
 from environments.locomotion import Go1Locomotion, default_threads
+from hiqarl.command_arguments import CommandParser
 from hiqarl.locomotion_training import preset
 from hiqarl.vector_core import VectorCore
 
@@ -101,8 +101,7 @@ def measure(n_envs: int, steps: int, rounds: int, policy: str | None) -> dict[st
 
 def main(argv: list[str] | None = None) -> int:
     training = preset("paper")
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = CommandParser(__doc__)
     parser.add_argument("--n-envs", type=int, nargs="+", default=[training.n_envs],
                         help="environment counts to measure (default: the paper preset's, "
                              f"{training.n_envs})")

@@ -11,7 +11,6 @@ ratio (a)/(b) is the navigation layer's overhead (1.0 = free). Both use one envi
 """
 from __future__ import annotations
 
-import argparse
 import statistics
 import sys
 import time
@@ -25,12 +24,12 @@ from environments.locomotion import Go1Locomotion
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from foundation.paths import REPO_ROOT
+from hiqarl.command_arguments import CommandParser
 from hiqarl.two_agent_core import TwoAgentCore
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = CommandParser(__doc__)
     parser.add_argument("--policy", default=str(REPO_ROOT / "results" / "pretrained" / "locomotion"))
     parser.add_argument("--steps", type=int, default=2000, help="control steps per round")
     parser.add_argument("--rounds", type=int, default=3)

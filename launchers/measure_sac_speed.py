@@ -11,7 +11,6 @@ ratios, measured in one run.
 """
 from __future__ import annotations
 
-import argparse
 import statistics
 import sys
 import time
@@ -24,6 +23,7 @@ from mushroom_rl.utils.spaces import Box
 from agents.fast_sac import FastSAC
 from agents.sac import build_stock_sac
 from agents.sac_config import SACConfig
+from hiqarl.command_arguments import CommandParser
 
 
 def transitions(n: int, obs: int, act: int, rng: np.random.Generator) -> list[tuple]:
@@ -39,8 +39,7 @@ def rate(agent, data: list[tuple]) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = CommandParser(__doc__)
     parser.add_argument("--updates", type=int, default=300)
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args(argv)

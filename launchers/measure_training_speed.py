@@ -10,18 +10,16 @@ the ratios (target: the training default, fastsac+compile, at 4x stock or more).
 """
 from __future__ import annotations
 
-import argparse
 import sys
 
 from hiqarl.adversarial_training import preset
-from hiqarl.command_arguments import reports_refusals
+from hiqarl.command_arguments import CommandParser, reports_refusals
 from hiqarl.training_speed import VARIANTS, measure, ratio_table
 
 
 @reports_refusals
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = CommandParser(__doc__)
     parser.add_argument("--config", default="quick", help="preset whose setup is timed")
     parser.add_argument("--steps", type=int, default=1500, help="control steps per round")
     parser.add_argument("--rounds", type=int, default=3)

@@ -23,7 +23,6 @@ shipped folder changes.
 """
 from __future__ import annotations
 
-import argparse
 import hashlib
 import shutil
 import sys
@@ -47,7 +46,7 @@ from foundation.paths import (
     require_clone,
     shown_path,
 )
-from hiqarl.command_arguments import reports_refusals
+from hiqarl.command_arguments import CommandParser, reports_refusals
 
 PPO_LEARNING_ONLY = ("_V", "_optimizer")
 """What the PPO agent of a gait needs only to learn: its value network and optimiser."""
@@ -93,8 +92,7 @@ def package_adversary(source: Path, copy: Path) -> Path:
 
 @reports_refusals
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = CommandParser(__doc__)
     parser.add_argument("--output", type=Path, default=PACKAGE_DATA_DIR,
                         help="folder of the copies (default: the package data)")
     args = parser.parse_args(argv)

@@ -16,7 +16,6 @@ GL backend (EGL or OSMesa) exists; where none does, the launcher says so and ski
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -26,14 +25,13 @@ from environments.navigation_layouts import LAYOUTS
 from foundation.config import override, parse_overrides
 from foundation.paths import PRETRAINED_DIR
 from hiqarl.benchmark import BenchmarkConfig
-from hiqarl.command_arguments import reports_refusals
+from hiqarl.command_arguments import CommandParser, reports_refusals
 from hiqarl.episode_playback import draw_episode, film_episode, play_episode
 
 
 @reports_refusals
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = CommandParser(__doc__)
     parser.add_argument("--layout", default=NavigationEnvConfig().layout,
                         help=f"one of {sorted(LAYOUTS)}")
     parser.add_argument("--benchmark", action="store_true",

@@ -6,7 +6,7 @@
          [--dry-run]] [--status] [key=value ...]
 
 Each task is ``python launchers/train.py --method M --seed S --config C [overrides]`` in its run
-folder results/runs/<experiment>/<method>/seed-<n>/. Tasks whose run is finished are skipped, so
+folder results/<experiment>/<method>/seed-<n>/. Tasks whose run is finished are skipped, so
 resubmitting a sweep reruns only the failed or missing ones (an interrupted run resumes from its
 checkpoint). The SLURM backend writes <runs>/<experiment>/slurm/sweep.sbatch, a plain sbatch
 array script (one ``case`` branch per task; it can be submitted with ``sbatch`` as it is), and
@@ -20,7 +20,6 @@ stopped or not started, and submits nothing. docs/cluster.md: the paper's sweep 
 """
 from __future__ import annotations
 
-import argparse
 import os
 import shlex
 import sys
@@ -30,7 +29,8 @@ from foundation.atomic_io import atomic_write_json, atomic_write_text
 from foundation.config import parse_seed
 from foundation.paths import RUNS_DIR
 from hiqarl.adversarial_training import trainer_for
-from hiqarl.command_arguments import add_methods, check_jobs, check_methods, reports_refusals
+from hiqarl.command_arguments import (CommandParser, add_methods, check_jobs, check_methods,
+                                      reports_refusals)
 from hiqarl.sweep import (
     RUN_TASK,
     NodeTask,
@@ -63,8 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == [RUN_TASK]:
         return run_task(argv[1:])
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = CommandParser(__doc__)
     add_methods(parser)
     parser.add_argument("--seeds", nargs="+", default=["0", "1", "2"])
     parser.add_argument("--config", default="quick")

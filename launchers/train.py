@@ -1,9 +1,9 @@
 """Train one navigation policy: one method, one seed (Hi-QARL or a baseline).
 
     python launchers/train.py --method {hiqarl,rarl,static,random} --seed N --config {quick,paper}
-        [key=value ...] [--experiment NAME] [--runs-dir results/runs]
+        [key=value ...] [--experiment NAME] [--runs-dir results]
 
-Writes results/runs/<experiment>/<method>/seed-<n>/ (config.json, run_info.json with the git
+Writes results/<experiment>/<method>/seed-<n>/ (config.json, run_info.json with the git
 commit and package versions, log.csv, checkpoint.pkl, done.json); the experiment defaults to the
 preset's name. Rerunning resumes an interrupted run and skips a finished one. Bad input (an
 unknown method or key, a negative seed, a run folder of another config, no Menagerie model,
@@ -12,7 +12,6 @@ is written.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -22,14 +21,13 @@ from foundation.config import parse_seed
 from foundation.errors import HiqarlError
 from foundation.paths import RUNS_DIR
 from hiqarl.adversarial_training import PRESETS, trainer_for
-from hiqarl.command_arguments import reports_refusals
+from hiqarl.command_arguments import CommandParser, reports_refusals
 from hiqarl.methods import METHODS
 
 
 @reports_refusals
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = CommandParser(__doc__)
     parser.add_argument("--method", required=True, help=f"one of {list(METHODS)}")
     parser.add_argument("--seed", default="0")
     parser.add_argument("--config", default="quick", help=f"preset: {sorted(PRESETS)}")

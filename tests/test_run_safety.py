@@ -5,6 +5,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import pytest
 
@@ -156,6 +157,55 @@ def test_launchers_refuse_bad_jobs_and_methods_in_one_line(launcher, argv, words
     assert main(argv + ["--runs-dir", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0] == f"error: {words}"
+
+
+LAUNCHERS = sorted(p.stem for p in (REPO_ROOT / "launchers").glob("*.py")
+                   if p.stem not in ("__init__", "cli"))
+"""Every command with an argument parser (cli.py dispatches to them)."""
+
+
+@pytest.mark.parametrize("launcher", LAUNCHERS)
+def test_an_unknown_option_to_any_launcher_is_one_line(launcher, capsys):
+    import importlib
+    main = importlib.import_module(f"launchers.{launcher}").main
+    with pytest.raises(SystemExit) as refused:
+        main(["--no-such-option"])
+    assert refused.value.code == 2
+    line = one_error_line(capsys)
+    # named with the options; a command with required options names those first
+    assert re.fullmatch(r"error: unrecognized arguments: --no-such-option; the options of \S+ "
+                        r"are --help, .* --help describes them", line) or \
+        line.startswith("error: the following arguments are required: "), line
+
+
+@pytest.mark.parametrize("launcher, argv, line", [
+    ("train_locomotion", ["--seed"],
+     "error: argument --seed: expected one argument (--seed: a non-negative integer)"),
+    ("train_locomotion", ["--config"],
+     "error: argument --config: expected one argument (--config: preset: ['paper', 'quick'])"),
+    ("quickstart", ["--seed", "abc"], "error: argument --seed: invalid int value: 'abc'"),
+    ("evaluate", ["--jobs", "two"], "error: argument --jobs: invalid int value: 'two' (--jobs: "
+     "runs evaluated in parallel processes)"),
+    ("train", [], "error: the following arguments are required: --method (--method: one of "
+     "['hiqarl', 'rarl', 'static', 'random'])"),
+])
+def test_a_bad_or_missing_option_value_is_one_line_naming_what_it_takes(launcher, argv, line,
+                                                                        capsys):
+    import importlib
+    with pytest.raises(SystemExit) as refused:
+        importlib.import_module(f"launchers.{launcher}").main(argv)
+    assert refused.value.code == 2 and one_error_line(capsys) == line
+
+
+def test_the_locomotion_script_refuses_an_unknown_option_in_one_line():
+    done = subprocess.run([sys.executable, "launchers/train_locomotion.py", "--bogus", "x=1"],
+                          cwd=REPO_ROOT, capture_output=True, text=True)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr == (
+        "error: unrecognized arguments: --bogus; the options of train_locomotion.py are --help, "
+        "--config, --seed, --run-dir, --export, --quiet, --extend, and overrides (config "
+        "overrides key=value, e.g. ppo.actor_lr=3e-4); train_locomotion.py --help describes "
+        "them\n")
 
 
 def test_a_resume_refuses_a_log_that_lacks_rows_and_drops_a_half_written_one(tmp_path):
@@ -432,6 +482,44 @@ def test_a_full_disk_while_exporting_the_policy_is_one_line(tmp_path, capsys, mo
                                                "/out: [Errno 28] No space left on device")
 
 
+def test_an_export_that_fails_mid_copy_leaves_no_partial_folder(tmp_path, capsys, monkeypatch):
+    import errno
+    import shutil
+    from launchers import train_locomotion
+    run, out = tmp_path / "run", tmp_path / "out"
+    argv = ["--run-dir", str(run), *TINY_LOCOMOTION, "--export", str(out)]
+    copy = shutil.copyfile
+
+    def full_at_run_info(src, dst, **kwargs):  # after the policy folder and train_config.json
+        if Path(dst).name == "train_run_info.json":
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return copy(src, dst, **kwargs)
+    monkeypatch.setattr(shutil, "copyfile", full_at_run_info)
+    assert train_locomotion.main(argv) == 2  # trains, then the export fails
+    assert one_error_line(capsys) == f"error: cannot export the policy to {out}: [Errno 28] No " \
+                                     "space left on device"
+    assert (run / "done.json").exists() and sorted(tmp_path.iterdir()) == [run]  # no out, no tmp
+    monkeypatch.undo()
+    assert train_locomotion.main(argv) == 0  # the finished run, exported whole
+    exported = {"COMMAND", "env_config.json", "policy.msh", "train_config.json", "train_log.csv",
+                "train_run_info.json"}
+    assert {p.name for p in out.iterdir()} == exported
+    (out / "eval.json").write_text("{}")  # an evaluation written beside the export
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    monkeypatch.setattr(shutil, "copyfile", full_at_run_info)
+    assert train_locomotion.main(argv) == 2  # a re-export fails mid-copy
+    capsys.readouterr()
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # as it was, byte for byte
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "run"]
+    monkeypatch.undo()
+    (out / "COMMAND").write_text("stale\n")
+    assert train_locomotion.main(argv) == 0  # a re-export replaces its files, keeps the others
+    assert {p.name for p in out.iterdir()} == exported | {"eval.json"}
+    assert (out / "COMMAND").read_text().startswith("python launchers/train_locomotion.py --run-dir")
+    assert (out / "eval.json").read_text() == "{}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "run"]
+
+
 def test_refused_runs_create_no_folder(tmp_path, capsys, monkeypatch, locomotion_dir):
     from launchers import train, train_locomotion
     monkeypatch.setenv("MENAGERIE_ROOT", str(tmp_path / "nowhere"))
@@ -455,14 +543,16 @@ def test_refused_runs_create_no_folder(tmp_path, capsys, monkeypatch, locomotion
 
 
 def test_a_seed_that_is_no_integer_and_a_table_of_unfinished_runs_are_one_line(tmp_path, capsys):
-    import runpy
-    from launchers import train_locomotion
-    make_table = runpy.run_path(str(REPO_ROOT / "results" / "make_table.py"), run_name="x")
+    from launchers import make_plots, make_table, train_locomotion
     assert train_locomotion.main(["--seed", "abc", "--run-dir", str(tmp_path / "run")]) == 2
     assert one_error_line(capsys) == "error: seed 'abc' is not a non-negative integer"
     for method, seed in (("rarl", 0), ("static", 1)):
         (tmp_path / "e" / method / f"seed-{seed}").mkdir(parents=True)
-    assert make_table["main"](["--experiment", "e", "--runs-dir", str(tmp_path)]) == 2
+    left_out = (f"leaving out 2 unfinished run(s) of {tmp_path / 'e'} (no done.json): "
+                "static/seed-1, rarl/seed-0")  # in the tables' order of methods
+    assert make_table.main(["--experiment", "e", "--runs-dir", str(tmp_path)]) == 2
     assert one_error_line(capsys) == (f"error: {tmp_path / 'e'} holds no evaluated runs (run "
-                                      "launchers/evaluate.py); 2 unfinished run(s) (no "
-                                      "done.json) left out")
+                                      f"hiqarl evaluate); {left_out}")
+    assert make_plots.main(["--experiment", "e", "--runs-dir", str(tmp_path)]) == 2
+    assert one_error_line(capsys) == (f"error: {tmp_path / 'e'} has no logs of ['rarl', "
+                                      f"'hiqarl'] for success_rate; {left_out}")

@@ -1,6 +1,7 @@
 """Cluster runs: the stop hook of the trainings and the time-limit refusal (no SLURM needed), then
 job arrays on a real SLURM: a tiny array, a cancelled task resumed by a resubmission, the plain
-sbatch script, the array parallelism and a run finished through requeues at its time limit.
+sbatch script, the array parallelism, a run finished through requeues at its time limit and a
+task preempted by a job of a higher-priority partition, requeued by SLURM.
 
 The SLURM tests run where ``sbatch`` answers (``bash launchers/local_slurm.sh`` starts a
 single-node SLURM on this machine) and are skipped otherwise. SLURM holds a requeued job for
@@ -369,3 +370,68 @@ def test_a_run_longer_than_its_time_limit_finishes_through_requeues_identically(
     other = tmp_path / "straight" / "hiqarl" / "seed-0"
     assert without_timing(read_log(other / "log.csv")) == without_timing(read_log(run / "log.csv"))
     same_agents(other, run)
+
+
+def preempting_partition() -> str | None:
+    """The partition whose jobs preempt those of the default one (``urgent``, which
+    ``launchers/local_slurm.sh`` configures), or None where SLURM has no such partition."""
+    done = subprocess.run(["scontrol", "show", "partition", "-o"], capture_output=True, text=True)
+    tiers = {}
+    for line in done.stdout.splitlines():
+        fields = dict(w.split("=", 1) for w in line.split() if "=" in w)
+        tiers[fields.get("PartitionName")] = int(fields.get("PriorityTier", 1))
+    preempt = subprocess.run(["scontrol", "show", "config"], capture_output=True, text=True).stdout
+    if "urgent" in tiers and "preempt/partition_prio" in preempt and \
+            tiers["urgent"] > tiers.get("debug", 1):
+        return "urgent"
+    return None
+
+
+@slurm
+def test_a_preempted_task_is_requeued_by_slurm_and_resumes_identically(
+        locomotion_dir, tmp_path, jobs, capsys):
+    """A RARL run on the ``debug`` partition is preempted by an ``urgent`` job that needs all
+    of the node's CPUs: SLURM sends SIGTERM, the training stops after its iteration with its
+    checkpoint, the task's CPUs go to the urgent job, SLURM requeues the task and its next attempt
+    resumes; the run ends as the same run trained uninterrupted."""
+    if preempting_partition() is None:
+        pytest.skip("no partition 'urgent' preempts 'debug' (PreemptType=preempt/partition_prio); "
+                    "bash launchers/local_slurm.sh configures them")
+    base = ["--backend", "slurm", "--methods", "rarl", "--seeds", "0", "--runs-dir",
+            str(tmp_path), "--experiment", "exp", "--partition", "debug", "--time", "20",
+            "--cpus", "1", "--mem", "1G", *tiny_overrides(locomotion_dir, 12)]
+    assert sweep.main(base) == 0
+    group = tmp_path / "exp"
+    jobs += submitted_ids(group)
+    run = group / "rarl" / "seed-0"
+    wait_for_jobs(jobs, until=lambda: (run / "log.csv").exists() and
+                  len(read_log(run / "log.csv")) >= 2)
+    cpus = subprocess.run(["sinfo", "-h", "-N", "-p", "urgent", "-o", "%c"], capture_output=True,
+                          text=True, check=True).stdout.split()[0]
+    urgent = subprocess.run(
+        ["sbatch", "--parsable", "--partition", "urgent", f"--cpus-per-task={cpus}",
+         "--output", str(tmp_path / "urgent.out"), "--wrap",
+         f"python3 -c 'import time; print(time.time())' > {tmp_path / 'urgent.start'}; sleep 2"],
+        capture_output=True, text=True, check=True).stdout.strip()
+    jobs.append(urgent)
+    wait_for_jobs(jobs, until=lambda: bool(read_attempts(run)) and
+                  read_attempts(run)[0]["outcome"] != "running")
+    assert status_lines(capsys, *base)["rarl seed 0"].startswith(
+        ("requeued", "running", "finished"))  # on an idle node the resumed attempt may be done
+    wait_for_jobs(jobs)
+    first, second = read_attempts(run)  # one preempted attempt, one that finished the run
+    assert first["outcome"] == "preempted" and first["exit_code"] == 143  # SIGTERM, caught
+    assert 2 <= first["iteration_end"] < 12 and first["restart_count"] == 0
+    assert second["outcome"] == "finished" and second["restart_count"] == 1
+    assert second["iteration_start"] == first["iteration_end"]
+    assert second["job_id"] == first["job_id"]  # the same job, requeued by SLURM
+    started = float((tmp_path / "urgent.start").read_text())
+    assert first["ended"] <= started <= second["started"]  # the urgent job ran in between
+    assert status_lines(capsys, *base) == {"rarl seed 0": "finished (12 iterations)"}
+    # the same run uninterrupted, here
+    trainer_for("rarl", 0, "quick", tiny_overrides(locomotion_dir, 12), "straight",
+                tmp_path).train(quiet=True)
+    straight = tmp_path / "straight" / "rarl" / "seed-0"
+    assert without_timing(read_log(straight / "log.csv")) == \
+        without_timing(read_log(run / "log.csv"))
+    same_agents(straight, run)

@@ -97,23 +97,32 @@ def observed_index(obs_slice: slice | np.ndarray) -> np.ndarray:
 
 
 def adversary_for(adversary: DecimatedAgent, env: Go1Navigation) -> DecimatedAgent:
-    """A saved single-box adversary as it plays ``env``: unchanged with one moving box; with
-    several, its inner policy shared by every box (:class:`agents.decimated.SharedAdversary`;
-    how the benchmark's adversary plays a room of several moving boxes). A box count or an
-    observation that does not fit is refused in one line."""
+    """A saved adversary as it plays ``env``: its policy reading each of ``env``'s moving boxes'
+    blocks (and the temperature slot after ``env``'s observation where it reads one), at the
+    rate it was trained at. Unchanged where it already reads those entries (an adversary in a
+    room observed as its own was). Else its inner policy is wrapped anew: shared by every box
+    with several (:class:`agents.decimated.SharedAdversary`; how the benchmark's single-box
+    adversary plays a room of several moving boxes, and a shared one a room of any number), and
+    pointed at the one box's block with one. A box's block holds the same values whatever the
+    protagonist observes, but it sits after the navigation block, whose width follows the
+    protagonist's observation settings (``observed_obstacles``, ``observe_walls``,
+    ``history``): a saved adversary's entries are moved with it (docs/deviations.md). A policy
+    that does not read one box's block (6 entries, and a temperature) is refused in one line."""
     boxes = getattr(adversary, "boxes", 1)
-    if boxes == env.n_moving:
+    index = np.atleast_2d(observed_index(adversary.obs_slice))
+    width = index.shape[1]
+    if width not in (ADV_OBS_DIM, ADV_OBS_DIM + 1):
+        raise ValueError(f"the adversary moves {boxes} box(es), reading {width} entries per "
+                         f"box; an adversary reads a box's {ADV_OBS_DIM} entries (and a "
+                         "temperature)")
+    wanted = box_index(env, width == ADV_OBS_DIM + 1)
+    if boxes == env.n_moving and np.array_equal(index, wanted):
         return adversary
-    width = len(observed_index(adversary.obs_slice))
-    if boxes != 1 or width not in (ADV_OBS_DIM, ADV_OBS_DIM + 1) or adversary.k != env.k:
-        raise ValueError(f"the adversary moves {boxes} box(es), reading {width} entries every "
-                         f"{adversary.k} control steps; this environment has n_moving="
-                         f"{env.n_moving} and {ADV_OBS_DIM} entries (and a temperature) per "
-                         f"box every {env.k} steps")
-    shared = SharedAdversary(env.info, adversary.inner, env.k,
-                             box_index(env, width == ADV_OBS_DIM + 1))
-    shared.deterministic = adversary.deterministic
-    return shared
+    played = (DecimatedAgent(env.info, adversary.inner, adversary.k, wanted[0])
+              if env.n_moving == 1 else
+              SharedAdversary(env.info, adversary.inner, adversary.k, wanted))
+    played.deterministic = adversary.deterministic
+    return played
 
 
 def protagonist_for(protagonist: DecimatedAgent, env: Go1Navigation) -> DecimatedAgent:

@@ -7,6 +7,12 @@ scripted go-to-target navigator (:mod:`agents.scripted_navigator`) driving the G
 shipped locomotion policy. Its reward is Table 5's lateral tracking; it learns every 3 navigation
 steps (Table 2 SAC, 500 warm-up transitions). The paper does not say how its adversary was
 trained: docs/deviations.md.
+
+With ``n_moving`` > 1 (beyond the paper, docs/many_obstacles.md) it trains in the room of the
+``benchmark-two-moving`` protocol (:data:`hiqarl.benchmark.TWO_MOVING_ENV`: the benchmark room
+with each box's lane drawn per episode) holding that many moving boxes, as one policy shared by
+the boxes (:class:`agents.decimated.SharedAdversary`): each box acts on its own observation and
+stores its own transitions, with its own Table 5 reward.
 """
 from __future__ import annotations
 
@@ -20,15 +26,16 @@ import torch
 from tqdm import tqdm
 
 from agents.locomotion_policy import LocomotionPolicy
-from agents.navigation_agents import build_adversary, build_protagonist
+from agents.navigation_agents import build_adversary, build_protagonist, protagonist_for
 from agents.sac_config import SACConfig
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from foundation.atomic_io import atomic_write, atomic_write_json
 from foundation.checkpoint import load_saved_agent, save_agent
 from foundation.config import require, to_dict
-from hiqarl.benchmark import (BENCHMARK_ENV, CALIBRATION, BenchmarkConfig, as_played_by,
-                              stored_env)
+from environments.navigation_layouts import LAYOUTS
+from hiqarl.benchmark import (BENCHMARK_ENV, CALIBRATION, TWO_MOVING_ENV, BenchmarkConfig,
+                              as_played_by, stored_env)
 from hiqarl.two_agent_core import TwoAgentCore
 
 
@@ -47,11 +54,20 @@ class BenchmarkAdversaryConfig:
     pool: tuple[str, ...] = ("straight",)
     """The protagonists it trains against, in turn, one episode each: calibration protagonists
     by name (``straight``, ``swerve``) and run folders whose kept protagonist joins (runs of
-    seeds set aside for this, which no reported table holds). The default is the shipped
+    seeds set aside for this, outside the reproduction's seeds 0-9). The default is the shipped
     adversary's: the straight walker alone."""
     obstacle_speed: float = NavigationEnvConfig.obstacle_speed
     """The box's lateral speed (m/s, ``env.obstacle_speed``): an adversary plays only runs of
     its own speed (:func:`hiqarl.benchmark.check_same_game`); pool runs must share it."""
+    n_moving: int = 1
+    """Moving boxes it trains with: 1, the paper's benchmark room (the shipped adversaries'); n
+    > 1 (beyond the paper), n boxes in lanes drawn per episode in the benchmark room (the
+    ``benchmark-two-moving`` protocol's room, :data:`hiqarl.benchmark.TWO_MOVING_ENV`: the
+    paper's room has one fixed lane), moved by one shared policy (module docstring;
+    docs/deviations.md)."""
+    sac: SACConfig = dataclasses.replace(SACConfig(), initial_replay_size=256,
+                                         warmup_transitions=500)
+    """The adversary's SAC (Table 2, 500 warm-up transitions; the shipped adversaries')."""
 
     def validate(self) -> None:
         require(self.episodes >= 1, f"episodes={self.episodes} must be >= 1")
@@ -65,11 +81,24 @@ class BenchmarkAdversaryConfig:
         require(self.fit_every >= 1, f"fit_every={self.fit_every} must be >= 1")
         require(self.obstacle_speed >= 0,
                 f"obstacle_speed={self.obstacle_speed} must be a speed >= 0 (m/s)")
+        most = LAYOUTS[TWO_MOVING_ENV.layout].max_moving
+        require(1 <= self.n_moving <= most,
+                f"n_moving={self.n_moving}: the benchmark room holds 1 moving box in its fixed "
+                f"lane, or 2..{most} in lanes of their own ({TWO_MOVING_ENV.layout})")
         for member in self.pool:
             if member not in CALIBRATION:
                 speed = stored_env(Path(member)).obstacle_speed
                 require(speed == self.obstacle_speed, f"pool member {member} was trained at "
                         f"obstacle_speed={speed}, not the adversary's {self.obstacle_speed}")
+
+
+def benchmark_room(n_moving: int = 1) -> NavigationEnvConfig:
+    """The benchmark room and rules with ``n_moving`` moving boxes: the paper's (one box in its
+    fixed lane) for one, the two-moving-box protocols' room (each box's lane drawn per episode)
+    with ``n_moving`` boxes for more."""
+    if n_moving == 1:
+        return BENCHMARK_ENV
+    return dataclasses.replace(TWO_MOVING_ENV, n_moving=n_moving)
 
 
 def training_env(episode_s: float, base: NavigationEnvConfig = BENCHMARK_ENV
@@ -104,10 +133,12 @@ def train_adversary_against(core: TwoAgentCore | list[TwoAgentCore], episodes: i
 
 
 def pool_protagonist(member: str, env: Go1Navigation, locomotion: LocomotionPolicy):
-    """A pool member as an acting protagonist (mean actions, as evaluated)."""
+    """A pool member as an acting protagonist (mean actions, as evaluated), reading ``env``'s
+    temperature slot where it reads one (a run's protagonist trained with one box plays a room
+    of several)."""
     if member in CALIBRATION:
         return build_protagonist(env, locomotion, CALIBRATION[member])
-    protagonist = load_saved_agent(Path(member), "protagonist")
+    protagonist = protagonist_for(load_saved_agent(Path(member), "protagonist"), env)
     protagonist.deterministic = True
     return protagonist
 
@@ -116,18 +147,20 @@ def train_benchmark_adversary(cfg: BenchmarkAdversaryConfig, locomotion: Locomot
                               output: Path, quiet: bool = False) -> list[dict[str, Any]]:
     """Train the adversary against ``cfg.pool`` in turn and write ``agent.msh``,
     ``config.json`` (with where its return plateaus) and ``train_log.csv`` into ``output``;
-    returns the log rows (one per episode)."""
+    returns the log rows (one per episode). With ``cfg.n_moving`` > 1 the saved agent is the
+    shared adversary of that many boxes; its ``config.json``'s ``env`` holds the count, and its
+    log's ``adversary_return`` is the mean of the boxes' returns."""
     cfg.validate()
     torch.set_num_threads(1)  # one sample per call: more threads only add overhead
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     env_cfg = training_env(cfg.episode_s, dataclasses.replace(
-        BENCHMARK_ENV, obstacle_speed=cfg.obstacle_speed))
+        benchmark_room(cfg.n_moving), obstacle_speed=cfg.obstacle_speed))
     # each member in its own room, as it observes it (its run's position frame); member i's
     # episodes are drawn from seed + i
     envs = [Go1Navigation(env_cfg if m in CALIBRATION else as_played_by(env_cfg, Path(m)),
                           n_envs=1, seed=cfg.seed + i) for i, m in enumerate(cfg.pool)]
-    sac = dataclasses.replace(SACConfig(), initial_replay_size=256, warmup_transitions=500)
+    sac = cfg.sac
     protagonists = [pool_protagonist(m, env, locomotion) for m, env in zip(cfg.pool, envs)]
     adversary = build_adversary(envs[0], "temperature_sac", sac)
     cores = [TwoAgentCore(p, adversary, env) for p, env in zip(protagonists, envs)]

@@ -13,6 +13,13 @@ responder is then played against the protagonist on the fixed benchmark episodes
 (:func:`hiqarl.benchmark.evaluate_protagonist`). Its learning curve (adversary return per
 training episode) is kept, so that the training length can be read off where it plateaus
 (:func:`plateau_episode`).
+
+With several moving boxes (the room of the ``benchmark-two-moving`` protocol, beyond the paper:
+docs/many_obstacles.md), the best responder is one policy shared by the boxes
+(:class:`agents.decimated.SharedAdversary`, as :func:`agents.navigation_agents.build_adversary`
+builds it for the room), and each box's transition carries that box's own reward under the
+objective: its own Table 5 reward, minus the protagonist's reward, or its own Table 5 reward
+plus the bonus on the failing step (the record's ``moving_rewards``).
 """
 from __future__ import annotations
 
@@ -28,7 +35,7 @@ import torch
 from mushroom_rl.core import Agent
 
 from agents.locomotion_policy import LocomotionPolicy
-from agents.navigation_agents import build_adversary, build_protagonist
+from agents.navigation_agents import build_adversary, build_protagonist, protagonist_for
 from agents.sac_config import SACConfig
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
@@ -36,9 +43,9 @@ from foundation.atomic_io import atomic_write_json
 from foundation.checkpoint import load_saved_agent
 from foundation.config import require, to_dict
 from foundation.paths import repo_path, shown_path
-from hiqarl.benchmark import (CALIBRATION, BenchmarkConfig, as_played_by, benchmark_settings,
-                              check_same_game, evaluate_protagonist, group_game, load_adversary,
-                              success_rate)
+from hiqarl.benchmark import (CALIBRATION, PROTOCOLS, BenchmarkConfig, as_played_by,
+                              benchmark_settings, check_same_game, evaluate_protagonist,
+                              group_game, load_adversary, success_rate)
 from hiqarl.stored_runs import CALIBRATION_DIR, comparable_settings
 from hiqarl.benchmark_adversary import plateau_episode, train_adversary_against, training_env
 from hiqarl.two_agent_core import TwoAgentCore
@@ -90,9 +97,28 @@ class BestResponseConfig:
 
 RESULT_FILES = {"table5": "best_response.json", "zero_sum": "best_response_zero_sum.json",
                 "collision": "best_response_collision.json"}
-"""Where a run folder (or a calibration protagonist's folder) keeps its best-response outcome,
-by objective."""
+"""Where a run folder (or a calibration protagonist's folder) keeps its best-response outcome on
+the paper's benchmark, by objective."""
 OBJECTIVES = tuple(RESULT_FILES)
+ROOMS = ("benchmark", "benchmark-two-moving")
+"""The fixed-adversary protocols (:data:`hiqarl.benchmark.PROTOCOLS`) whose room, rules and
+episodes a best response is trained and played in: the paper's benchmark (the default) and its
+two-moving-box room (beyond the paper, docs/many_obstacles.md)."""
+
+
+def result_file(objective: str, protocol: str = "benchmark") -> str:
+    """Where a run folder keeps its best response of ``objective`` in ``protocol``'s room: the
+    benchmark's :data:`RESULT_FILES`, and for another room the same name followed by what that
+    protocol's own file adds to ``benchmark`` (``benchmark_two_moving.json``:
+    ``best_response_two_moving.json``, ``best_response_zero_sum_two_moving.json``...)."""
+    require(protocol in ROOMS,
+            f"protocol {protocol!r} has no best response; allowed: {', '.join(ROOMS)}")
+    require(objective in OBJECTIVES,
+            f"objective={objective!r} unknown; allowed: {', '.join(OBJECTIVES)}")
+    suffix = PROTOCOLS[protocol].file.removeprefix("benchmark").removesuffix(".json")
+    return RESULT_FILES[objective].removesuffix(".json") + suffix + ".json"
+
+
 LABELS = {"table5": "best response", "zero_sum": "zero-sum best response",
           "collision": "collision best response"}
 """How tables and figures name each objective's best response."""
@@ -101,18 +127,24 @@ RESULT_FILE = RESULT_FILES["table5"]
 
 class ZeroSumNavigation(Go1Navigation):
     """The navigation task whose adversary is rewarded with minus the protagonist's reward
-    (the single-environment step, which the best responder's core uses)."""
+    (the single-environment step, which the best responder's core uses); with several moving
+    boxes, every box's transition carries it, undivided (the protagonist's reward is what each
+    box's play changes; docs/deviations.md)."""
 
     def step(self, action):
         obs, reward, absorbing, step = super().step(action)
-        return obs, reward, absorbing, dataclasses.replace(step,
-                                                           adversary_reward=np.float64(-reward))
+        return obs, reward, absorbing, dataclasses.replace(
+            step, adversary_reward=np.float64(-reward),
+            moving_rewards=np.full(self.n_moving, -reward, dtype=np.float64))
 
 
 class CollisionNavigation(Go1Navigation):
     """The navigation task whose adversary earns Table 5's reward plus a bonus on the control
     step at which the protagonist's episode fails by a collision (its first contact with a box
-    or a wall before it has reached the target; the single-environment step)."""
+    or a wall before it has reached the target; the single-environment step). With several
+    moving boxes, each box earns its own Table 5 reward plus the bonus on that step, whichever
+    box, static box or wall was hit: the failure is the protagonist's, as with one box, where a
+    static box or a wall pays it too (docs/deviations.md)."""
 
     def __init__(self, cfg: NavigationEnvConfig, bonus: float, n_envs: int = 1,
                  seed: int = 0):
@@ -124,7 +156,8 @@ class CollisionNavigation(Go1Navigation):
         obs, reward, absorbing, step = super().step(action)
         failed = not decided and bool(step.hit_obstacle | step.hit_wall)
         return obs, reward, absorbing, dataclasses.replace(
-            step, adversary_reward=np.float64(step.adversary_reward + self.bonus * failed))
+            step, adversary_reward=np.float64(step.adversary_reward + self.bonus * failed),
+            moving_rewards=step.moving_rewards + self.bonus * failed)
 
 
 def _task(cfg: BestResponseConfig, env_cfg: NavigationEnvConfig) -> Go1Navigation:
@@ -140,7 +173,9 @@ def train_best_response(protagonist: Agent, cfg: BestResponseConfig,
                         adversary_path=None, quiet: bool = True
                         ) -> tuple[Agent, list[dict[str, Any]]]:
     """The adversary trained against the frozen ``protagonist`` and its log (one row per
-    training episode). ``adversary_path``: the benchmark adversary to start from."""
+    training episode). ``adversary_path``: the benchmark adversary to start from. The room's
+    moving boxes (``benchmark.env.n_moving``) are the best responder's: with several, one
+    policy shared by them, each box storing its own transitions (module docstring)."""
     cfg.validate()
     torch.set_num_threads(1)
     torch.manual_seed(cfg.seed)
@@ -151,6 +186,7 @@ def train_best_response(protagonist: Agent, cfg: BestResponseConfig,
         adversary = _with_learner(load_adversary(adversary_path), env, cfg.sac)
     else:
         adversary = build_adversary(env, "temperature_sac", cfg.sac)
+    protagonist = protagonist_for(protagonist, env)  # its temperature slot, in this room
     protagonist.deterministic = benchmark.deterministic
     core = TwoAgentCore(protagonist, adversary, env)
     core.temperature = benchmark.temperature
@@ -159,7 +195,8 @@ def train_best_response(protagonist: Agent, cfg: BestResponseConfig,
 
 
 def _with_learner(saved: Agent, env: Go1Navigation, sac: SACConfig) -> Agent:
-    """A learning adversary whose policy starts as ``saved``'s (fresh critics and memory)."""
+    """A learning adversary whose policy starts as ``saved``'s (fresh critics and memory); with
+    several moving boxes, shared by them (a single-box ``saved`` policy moves each box)."""
     adversary = build_adversary(env, "temperature_sac", sac)
     if type(saved.inner) is not type(adversary.inner):
         raise ValueError(f"cannot continue a {type(saved.inner).__name__} adversary with the "
@@ -187,9 +224,8 @@ def best_response_outcome(protagonist: Agent, cfg: BestResponseConfig,
 
 def _best_response_task(folder: Path, protagonist_source: str, cfg: BestResponseConfig,
                         benchmark: BenchmarkConfig, adversary_path: Path,
-                        settings: dict[str, Any]) -> str:
-    """Train and play one protagonist's best response; write it to ``folder`` (its
-    :data:`RESULT_FILES` entry)."""
+                        settings: dict[str, Any], file: str) -> str:
+    """Train and play one protagonist's best response; write it to ``folder / file``."""
     if protagonist_source.startswith(CALIBRATION_DIR + "-"):
         env = Go1Navigation(benchmark.env, n_envs=1, seed=benchmark.seed)
         name = protagonist_source.split("-", 1)[1]
@@ -199,7 +235,7 @@ def _best_response_task(folder: Path, protagonist_source: str, cfg: BestResponse
         protagonist = load_saved_agent(folder, "protagonist")
         benchmark = dataclasses.replace(benchmark, env=as_played_by(benchmark.env, folder))
     out = best_response_outcome(protagonist, cfg, benchmark, adversary_path)
-    atomic_write_json(folder / RESULT_FILES[cfg.objective],
+    atomic_write_json(folder / file,
                       {"settings": settings, "protagonist": protagonist_source, **out})
     return (f"{folder}: success rate {out['success_rate']:.3f} against its best response over "
             f"{len(out['episodes'])} episodes (plateau at episode {out['plateau_episode']})")
@@ -213,10 +249,14 @@ NESTED_SETTINGS = {"best_response": BestResponseConfig}
 def evaluate_best_responses(group: Path, methods: list[str], cfg: BestResponseConfig,
                             benchmark: BenchmarkConfig, adversary_path: Path,
                             locomotion_path: Path, calibration: bool = True,
-                            force: bool = False, jobs: int = 1) -> Iterator[str]:
+                            force: bool = False, jobs: int = 1,
+                            protocol: str = "benchmark") -> Iterator[str]:
     """The best response of every finished run of ``group/<method>/seed-*`` (and of the
     calibration protagonists), ``jobs`` at a time in separate processes; outcomes already
-    stored with these settings are kept. Yields one line per protagonist."""
+    stored with these settings are kept. ``benchmark`` is ``protocol``'s room, rules and
+    episodes (one of :data:`ROOMS`), which names the outcomes' file (:func:`result_file`).
+    Yields one line per protagonist."""
+    file = result_file(cfg.objective, protocol)
     game = group_game(group, methods)
     if game is not None:  # the calibration walkers meet the box at the runs' speed
         benchmark = dataclasses.replace(benchmark, env=dataclasses.replace(benchmark.env, **game))
@@ -231,7 +271,7 @@ def evaluate_best_responses(group: Path, methods: list[str], cfg: BestResponseCo
         folders += [(group / CALIBRATION_DIR / name, f"{CALIBRATION_DIR}-{name}")
                     for name in CALIBRATION]
     for folder, source in folders:
-        stored = folder / RESULT_FILES[cfg.objective]
+        stored = folder / file
         if not source.startswith(CALIBRATION_DIR) and not (folder / "done.json").exists():
             yield f"{folder}: not finished, skipped"
         elif stored.exists() and not force and comparable_settings(
@@ -243,7 +283,8 @@ def evaluate_best_responses(group: Path, methods: list[str], cfg: BestResponseCo
             todo.append((folder, source))
     if not todo:
         return
-    args = [(folder, source, cfg, benchmark, adversary_path, settings) for folder, source in todo]
+    args = [(folder, source, cfg, benchmark, adversary_path, settings, file)
+            for folder, source in todo]
     if jobs > 1 and len(todo) > 1:
         with ProcessPoolExecutor(max_workers=jobs,
                                  mp_context=multiprocessing.get_context("spawn")) as pool:

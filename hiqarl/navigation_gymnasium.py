@@ -1,6 +1,7 @@
 """The Go1 navigation task (paper sections 4 and 4.1) from the protagonist's side as the
 Gymnasium environment ``hiqarl/Go1Navigation-v0``: navigation actions at the navigation rate,
-the frozen locomotion policy below them and the obstacle driven by a fixed adversary."""
+the frozen locomotion policy below them and the obstacle driven by a fixed adversary (with
+several moving boxes, each box driven by it)."""
 from __future__ import annotations
 
 import os
@@ -14,7 +15,7 @@ from mushroom_rl.core import Agent
 from agents.decimated import DecimatedAgent
 from agents.hierarchical import HierarchicalNavigationAgent
 from agents.locomotion_policy import LocomotionPolicy
-from agents.navigation_agents import build_adversary, decision_info
+from agents.navigation_agents import adversary_for, build_adversary, decision_info
 from agents.temperature_slot import with_temperature
 from agents.uniform_random import StillAgent
 from environments.locomotion_gymnasium import (RENDER_MODES, BatchFrameRenderer,
@@ -42,13 +43,22 @@ class Go1NavigationEnv(gymnasium.Env):
     ``results/pretrained/benchmark_adversary``, or a training run), which acts with its mean
     action and, if it reads the adversary temperature (Hi-QARL), is given ``temperature``.
 
+    Several moving boxes (``config.n_moving`` > 1, beyond the paper: docs/many_obstacles.md):
+    the adversary's policy moves every box, each on its own observation (one policy shared by
+    the boxes, :class:`agents.decimated.SharedAdversary`; a saved single-box adversary is shared
+    so, :func:`agents.navigation_agents.adversary_for`); ``config.observed_obstacles`` K puts the
+    nearest K boxes in each navigation frame.
+
     Observation: the navigation block of :class:`environments.navigation.Go1Navigation`
-    (``history`` frames of 11 values), float32. Reward: the sum of the k control steps'
-    navigation rewards (Table 4). ``terminated``: a fall, or a collision or the target reached
-    where the config ends episodes on them; ``truncated``: the episode's ``config.episode_s``
-    ran out. ``info``: ``reached`` and ``collided`` (at some control step of this step),
-    ``success`` (reached, with no collision or fall so far), ``fell``, ``distance`` to the
-    target and the adversary's reward (Table 5) summed over the step.
+    (``history`` frames of 11 values; 2 more per observed box beyond the first), float32.
+    Reward: the sum of the k control steps' navigation rewards (Table 4). ``terminated``: a
+    fall, or a collision or the target reached where the config ends episodes on them;
+    ``truncated``: the episode's ``config.episode_s`` ran out. ``info``: ``reached`` and
+    ``collided`` (at some control step of this step), ``success`` (reached, with no collision or
+    fall so far), ``fell``, ``distance`` to the target and the adversary's reward (Table 5)
+    summed over the step; with several moving boxes, ``adversary_reward`` is the mean of the
+    boxes' (the scale of one box's, as the two-agent core's adversary return) and
+    ``adversary_rewards`` holds each box's.
     """
 
     metadata = {"render_modes": RENDER_MODES, "render_fps": 10}
@@ -98,6 +108,7 @@ class Go1NavigationEnv(gymnasium.Env):
             return build_adversary(self.mdp, str(self._adversary_name), seed=seed)
         agent = load_saved_agent(repo_path(self._adversary_name), "adversary")
         check_saved_adversary(agent, self.mdp)
+        agent = adversary_for(agent, self.mdp)  # its entries in this room, each box's
         agent.deterministic = True
         return agent
 
@@ -122,6 +133,7 @@ class Go1NavigationEnv(gymnasium.Env):
         protagonist, adversary = self.protagonist, self.adversary
         protagonist.inner.next_action = np.asarray(action, dtype=np.float64).reshape(3)
         reward = adversary_reward = 0.0
+        box_rewards = np.zeros(self.mdp.n_moving)
         reached = collided = False
         for _ in range(self.k):
             state = with_temperature(self._obs, self.temperature)
@@ -131,6 +143,7 @@ class Go1NavigationEnv(gymnasium.Env):
                 [a_p[protagonist.env_action_slot], a_a[adversary.env_action_slot]]))
             reward += r
             adversary_reward += float(record.adversary_reward)
+            box_rewards += record.moving_rewards
             reached |= bool(record.reached)
             collided |= bool(record.collided)
             if absorbing or record.timeout:
@@ -140,6 +153,9 @@ class Go1NavigationEnv(gymnasium.Env):
         info = {"success": bool(record.success), "reached": reached, "collided": collided,
                 "fell": bool(record.fell), "distance": float(record.distance),
                 "adversary_reward": adversary_reward}
+        if self.mdp.n_moving > 1:  # the boxes' mean, one box's scale (docs/deviations.md)
+            info.update(adversary_reward=float(np.mean(box_rewards)),
+                        adversary_rewards=box_rewards)
         return self._observation(), float(reward), bool(absorbing), truncated, info
 
     def _observation(self) -> np.ndarray:
@@ -168,17 +184,17 @@ class Go1NavigationEnv(gymnasium.Env):
 
 
 def check_saved_adversary(agent: Agent, env: Go1Navigation) -> None:
-    """Refuse a saved adversary that does not read this environment's adversary block (and
-    optionally the temperature slot after the observation) at its navigation rate."""
-    obs_dim = env.info.observation_space.shape[0]
+    """Refuse a saved adversary that is no decimated agent, or that decides at another rate
+    than this environment's navigation rate (a step here is one navigation decision). Where it
+    reads its box's block is moved to this room's by
+    :func:`agents.navigation_agents.adversary_for`, which refuses a policy that reads no box's
+    block."""
     if not isinstance(agent, DecimatedAgent):
         raise ValueError(f"a saved adversary is a DecimatedAgent, not {type(agent).__name__}")
-    index = observed_entries(agent.obs_slice)
-    block = list(range(env.adv_slice.start, env.adv_slice.stop))
-    if [i for i in index.tolist() if i != obs_dim] != block or agent.k != env.k:
-        raise ValueError(f"the saved adversary reads entries {index.tolist()} every {agent.k} "
-                         f"control steps; this environment's adversary block is {block} "
-                         f"(temperature slot {obs_dim}) every {env.k} steps")
+    if agent.k != env.k:
+        raise ValueError(f"the saved adversary decides every {agent.k} control steps; this "
+                         f"environment's navigation step is {env.k} control steps "
+                         f"(nav_hz={env.nav_cfg.nav_hz})")
 
 
 def observed_entries(obs_slice: slice | np.ndarray) -> np.ndarray:

@@ -176,3 +176,19 @@ def test_a_zero_sum_best_response_has_its_own_file_and_old_outcomes_stay_valid(
     assert best_response.main(args + ["--objective", "minimax"]) == 2
     assert best_response.main(args + ["--objective", "collision", "--collision-bonus", "-1"]) == 2
     assert "collision_bonus=-1.0 must be >= 0" in capsys.readouterr().err
+
+
+def test_training_a_benchmark_adversary_never_overwrites_one(tmp_path, capsys):
+    """A folder that holds an adversary (the shipped one, or one trained before) is refused in
+    one line before any episode, and nothing in it changes."""
+    from hiqarl.benchmark import BENCHMARK_ADVERSARY
+    from launchers import train_benchmark_adversary
+    for folder in (BENCHMARK_ADVERSARY, tmp_path):
+        (tmp_path / "agent.msh").write_bytes(b"trained before")
+        before = (folder / "agent.msh").read_bytes()
+        assert train_benchmark_adversary.main(["--episodes", "1", "--output", str(folder)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err == [f"error: --output {folder} already holds a trained adversary (agent.msh); "
+                       "name another folder, or remove its agent.msh to train it again"]
+        assert (folder / "agent.msh").read_bytes() == before
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["agent.msh"]

@@ -209,8 +209,15 @@ def test_a_saved_adversary_moves_the_box_and_reads_its_temperature():
         env.step(np.zeros(3, dtype=np.float32))
         y.append(float(env.unwrapped.mdp.obstacle_y[0]))
     assert env.unwrapped.temperature == 1e-3 and len(set(y)) > 1
-    with pytest.raises(ValueError, match="adversary block is"):
-        gymnasium.make(NAV, config=dataclasses.replace(NAV_CFG, history=2),
+    # two frames: the navigation block is 11 entries shorter, and so is where the box's is read
+    short = gymnasium.make(NAV, config=dataclasses.replace(NAV_CFG, history=2),
+                           adversary=BENCHMARK_ADVERSARY)
+    mdp = short.unwrapped.mdp
+    assert short.unwrapped.adversary.obs_slice.tolist() == list(range(
+        mdp.adv_slice.start, mdp.adv_slice.stop)) + [mdp.info.observation_space.shape[0]]
+    with pytest.raises(ValueError, match="decides every 5 control steps; this environment's "
+                       "navigation step is 10"):
+        gymnasium.make(NAV, config=dataclasses.replace(NAV_CFG, nav_hz=5),
                        adversary=BENCHMARK_ADVERSARY)
 
 

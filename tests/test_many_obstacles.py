@@ -1,7 +1,10 @@
 """Several moving boxes and the K nearest boxes in the protagonist's frame (beyond the paper:
 section 6's future work; docs/many_obstacles.md): the shared adversary's per-box transitions on
 a small fake environment, the K-nearest ordering and padding by hand, the lanes, the per-box
-scripted and trained adversaries, the two-moving-box protocols and a tiny training run."""
+scripted and trained adversaries, the two-moving-box protocols and a tiny training run; the best
+response, the benchmark adversary's training and the Gymnasium task with several boxes (each
+box's transitions and rewards), each of them with one box as the single-box code gave it, and a
+saved adversary pointed at the blocks of a room observed otherwise."""
 import dataclasses
 import math
 from pathlib import Path
@@ -238,7 +241,7 @@ def test_the_benchmark_adversary_moves_each_box_with_its_own_observation():
     per_box = [mean_action(single.inner, state[row]) for row in shared.obs_slice]
     assert shared.draw_action(state) == pytest.approx(np.ravel(per_box), abs=1e-6)
     # a Hi-QARL protagonist trained with one box reads the slot where this room puts it
-    run = "results/runs/nav200-lanes/hiqarl/seed-100"
+    run = "results/nav200-lanes/hiqarl/seed-100"
     protagonist = protagonist_for(load_saved_agent(run, "protagonist"), env)
     assert protagonist.obs_slice.tolist() == list(range(57, 90)) + [dim]
     with pytest.raises(ValueError, match="reads 34 entries.*holds 51"):
@@ -263,7 +266,7 @@ def test_the_two_moving_protocols_and_a_zero_shot_episode(tmp_path):
             "benchmark_lanes", 2, BENCHMARK_ADVERSARY)
     short = dataclasses.replace(val.cfg, episodes=1,
                                 env=dataclasses.replace(val.cfg.env, episode_s=1.0))
-    run = "results/runs/nav200-lanes/hiqarl/seed-100"  # trained with one box, K = 1
+    run = "results/nav200-lanes/hiqarl/seed-100"  # trained with one box, K = 1
     played = dataclasses.replace(short, env=as_played_by(short.env, Path(run)))
     [episode] = evaluate_protagonist(load_saved_agent(run, "protagonist"),
                                      load_adversary(BENCHMARK_ADVERSARY), played)
@@ -284,3 +287,298 @@ def test_a_tiny_run_trains_a_shared_adversary_over_two_boxes(train_tiny):
     # Table 5 pays at most 1 per navigation step and box; 0.4-s episodes hold 4 of them
     assert 0 < float(row["adversary_return"]) <= 4.0 and math.isfinite(
         float(row["protagonist_return"]))
+
+
+# ---------------------------------------------------------------- the best response, per box
+
+SMALL_SAC = dict(batch_size=8, initial_replay_size=8, warmup_transitions=8, hidden=(16,))
+"""tests/conftest.py's TINY_SAC as SACConfig fields (the stock learner)."""
+
+
+def _gait():
+    from agents.locomotion_policy import LocomotionPolicy
+    from foundation.paths import PRETRAINED_DIR
+    return LocomotionPolicy.load(PRETRAINED_DIR / "locomotion")
+
+
+def _two_moving(episode_s=0.4):
+    """The benchmark-two-moving protocol's room and rules, one short episode."""
+    from hiqarl.benchmark import PROTOCOLS
+    cfg = PROTOCOLS["benchmark-two-moving"].cfg
+    return dataclasses.replace(cfg, episodes=1,
+                               env=dataclasses.replace(cfg.env, episode_s=episode_s))
+
+
+def test_each_objective_pays_each_box_its_own_reward_by_hand():
+    from environments.navigation import Go1Navigation
+    from hiqarl.best_response import CollisionNavigation, ZeroSumNavigation
+    from test_navigation import place_robot  # pytest puts tests/ on the import path
+    cfg = _two_moving().env
+    envs = (Go1Navigation(cfg, n_envs=1, seed=3), ZeroSumNavigation(cfg, n_envs=1, seed=3),
+            CollisionNavigation(cfg, bonus=7.0, seed=3))
+    for env in envs:
+        env.reset()
+        place_robot(env, env.moving_x[0, 1], env.moving_y[0, 1] - 0.4)  # against box 1
+    action = np.concatenate([np.zeros(12), [1.0, -1.0]])
+    for t in range(3):
+        (_, r, _, plain), (_, r_zero, _, zero), (_, r_hit, _, hit) = [e.step(action) for e in envs]
+        assert r_zero == r_hit == r  # the protagonist's reward (Table 4) is untouched
+        # Table 5 by hand, box by box: exp(-|y_robot - y_box|), per control step 1/k
+        dy = np.abs(plain.position[1] - plain.moving_y)
+        assert plain.moving_rewards == pytest.approx(np.exp(-dy) / envs[0].k, rel=1e-12)
+        assert zero.moving_rewards.tolist() == [-r, -r]  # each box: minus the protagonist's
+        assert float(zero.adversary_reward) == -r
+        # the collision's bonus, on each box, at the control step the episode fails only
+        assert bool(plain.hit_obstacle) or t > 0
+        assert (hit.moving_rewards - plain.moving_rewards).tolist() == [7.0 * (t == 0)] * 2
+        assert float(hit.adversary_reward) - float(plain.adversary_reward) == 7.0 * (t == 0)
+
+
+def test_the_best_responder_is_shared_by_the_boxes_each_storing_its_own_transitions(
+        monkeypatch):
+    from agents.navigation_agents import build_protagonist
+    from agents.sac_config import SACConfig
+    from environments.navigation import ADV_OBSTACLE_Y, Go1Navigation
+    from hiqarl import best_response
+    steps = []
+
+    class Recorded(best_response.ZeroSumNavigation):
+        def step(self, action):
+            out = super().step(action)
+            steps.append(out)
+            return out
+
+    monkeypatch.setattr(best_response, "_task",
+                        lambda cfg, env_cfg: Recorded(env_cfg, n_envs=1, seed=cfg.seed))
+    room = _two_moving()
+    walker = build_protagonist(Go1Navigation(room.env), _gait(), "scripted")
+    never_fits = SACConfig(**{**SMALL_SAC, "initial_replay_size": 100})
+    cfg = best_response.BestResponseConfig(episodes=1, episode_s=0.4, fit_every=1,
+                                           objective="zero_sum", sac=never_fits)
+    adversary, [row] = best_response.train_best_response(walker, cfg, room)
+    assert isinstance(adversary, SharedAdversary) and adversary.boxes == 2
+    # 0.4 s: 4 decisions of k = 5 control steps, each stored once per box (box after box)
+    memory = adversary.inner._replay_memory
+    assert memory.size == len(steps) // 5 * 2 == 8
+    # zero-sum by hand: each box's transition pays minus the protagonist's reward summed over
+    # its decision's control steps
+    paid = [-sum(r for _, r, _, _ in steps[5 * j:5 * j + 5]) for j in range(4)]
+    assert memory._rewards[:8] == pytest.approx([p for p in paid for _ in range(2)], rel=1e-12)
+    # each transition starts from its own box's observation: its box's y, then alpha = 1e-3
+    for j in range(1, 4):
+        y = steps[5 * j - 1][3].moving_y
+        assert [memory._states[2 * j + b][ADV_OBSTACLE_Y] for b in (0, 1)] == y.tolist()
+    assert {float(s[-1]) for s in memory._states[:8]} == {1e-3}
+    assert row["adversary_return"] == round(sum(paid), 4)  # the mean of the boxes' returns
+
+
+@pytest.mark.parametrize("objective,returns", [("table5", [1.0205, 2.0716, 2.1828]),
+                                               ("zero_sum", [38.6988, 38.789, 7.1667])])
+def test_the_one_box_best_response_is_the_single_box_codes(objective, returns):
+    """A tiny one-box best response's learning curve and evaluation, as the single-box code
+    gave them (recorded before the objectives paid each box)."""
+    import torch
+
+    from agents.navigation_agents import build_protagonist
+    from agents.sac_config import SACConfig
+    from environments.navigation import Go1Navigation
+    from hiqarl.benchmark import BENCHMARK_ENV, BenchmarkConfig, evaluate_protagonist
+    from hiqarl.best_response import BestResponseConfig, train_best_response
+    short = dataclasses.replace(BenchmarkConfig(), episodes=1,
+                                env=dataclasses.replace(BENCHMARK_ENV, episode_s=0.4))
+    torch.manual_seed(5)
+    protagonist = build_protagonist(Go1Navigation(short.env, n_envs=1), _gait(), "sac",
+                                    SACConfig(**SMALL_SAC), with_temperature=True)
+    cfg = BestResponseConfig(episodes=3, episode_s=0.4, fit_every=1, objective=objective,
+                             sac=SACConfig(**SMALL_SAC))
+    adversary, curve = train_best_response(protagonist, cfg, short)
+    assert type(adversary) is DecimatedAgent and adversary.inner.replay_size == 12
+    # recorded on one CPU; another CPU's vector kernels round differently (docs/reproduction.md)
+    assert [r["adversary_return"] for r in curve] == pytest.approx(returns, rel=1e-3)
+    [episode] = evaluate_protagonist(protagonist, adversary, short)
+    assert episode["return"] == pytest.approx(-8.932708599662536, rel=1e-4)
+
+
+def test_best_responses_in_the_two_moving_room_have_their_own_files():
+    from hiqarl.best_response import RESULT_FILES, ROOMS, result_file
+    from hiqarl.robustness_table import protocol_files
+    assert ROOMS == ("benchmark", "benchmark-two-moving")
+    assert [result_file(o) for o in RESULT_FILES] == list(RESULT_FILES.values())
+    assert [result_file(o, "benchmark-two-moving") for o in RESULT_FILES] == [
+        "best_response_two_moving.json", "best_response_zero_sum_two_moving.json",
+        "best_response_collision_two_moving.json"]
+    files = protocol_files()
+    assert files["best-response"] == "best_response.json"
+    assert files["best-response-collision-two-moving"] == "best_response_collision_two_moving.json"
+    with pytest.raises(ConfigError, match="protocol 'validation' has no best response; "
+                       "allowed: benchmark, benchmark-two-moving"):
+        result_file("table5", "validation")
+
+
+def test_a_one_box_run_meets_its_best_response_zero_shot_in_the_two_moving_room(tmp_path,
+                                                                              capsys):
+    import json
+    import shutil
+
+    from agents.sac_config import SACConfig
+    from foundation.paths import PRETRAINED_DIR
+    from hiqarl.benchmark import BENCHMARK_ADVERSARY
+    from hiqarl.best_response import BestResponseConfig, evaluate_best_responses
+    from launchers import best_response
+    trained = Path("results/nav200-lanes/hiqarl/seed-100")  # one box, K = 1, reads alpha
+    run = tmp_path / "exp" / "hiqarl" / "seed-100"
+    run.mkdir(parents=True)
+    for name in ("protagonist.msh", "config.json", "done.json"):
+        shutil.copy(trained / name, run / name)
+    cfg = BestResponseConfig(episodes=1, episode_s=0.4, sac=SACConfig(**SMALL_SAC))
+    [line] = evaluate_best_responses(tmp_path / "exp", ["hiqarl"], cfg, _two_moving(),
+                                     BENCHMARK_ADVERSARY, PRETRAINED_DIR / "locomotion",
+                                     calibration=False, protocol="benchmark-two-moving")
+    assert "success rate" in line
+    stored = json.loads((run / "best_response_two_moving.json").read_text())
+    assert stored["settings"]["env"]["n_moving"] == 2 and len(stored["episodes"]) == 1
+    assert len(stored["learning_curve"]) == 1 and not (run / "best_response.json").exists()
+    assert best_response.main(["--experiment", "exp", "--runs-dir", str(tmp_path),
+                               "--protocol", "validation"]) == 2
+    assert "protocol 'validation' has no best response" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- the benchmark adversary
+
+def test_a_benchmark_adversary_trains_over_two_boxes_with_a_shared_policy(tmp_path,
+                                                                         monkeypatch):
+    import json
+
+    from agents.sac_config import SACConfig
+    from hiqarl import benchmark_adversary
+    from hiqarl.benchmark import load_adversary
+    from hiqarl.benchmark_adversary import BenchmarkAdversaryConfig, train_benchmark_adversary
+    trained, save = [], benchmark_adversary.save_agent
+    monkeypatch.setattr(benchmark_adversary, "save_agent",
+                        lambda path, agent: (trained.append(agent), save(path, agent)))
+    cfg = BenchmarkAdversaryConfig(episodes=2, episode_s=0.4, n_moving=2,
+                                   sac=SACConfig(**SMALL_SAC))
+    rows = train_benchmark_adversary(cfg, _gait(), tmp_path, quiet=True)
+    # Table 5 pays at most 1 per navigation step and box: 4 steps, the boxes' mean
+    assert len(rows) == 2 and all(0 < r["adversary_return"] <= 4.0 for r in rows)
+    # 2 episodes of 4 decisions, one transition per box and decision
+    assert trained[0].inner.replay_size == 16
+    stored = json.loads((tmp_path / "config.json").read_text())
+    assert (stored["env"]["layout"], stored["env"]["n_moving"]) == ("benchmark_lanes", 2)
+    adversary = load_adversary(tmp_path)
+    assert isinstance(adversary, SharedAdversary) and adversary.boxes == 2
+    with pytest.raises(ConfigError, match=r"n_moving=6: the benchmark room holds 1 moving box "
+                       r"in its fixed lane, or 2\.\.5 in lanes of their own"):
+        BenchmarkAdversaryConfig(n_moving=6).validate()
+    with pytest.raises(ConfigError, match="n_moving=0"):
+        BenchmarkAdversaryConfig(n_moving=0).validate()
+
+
+def test_the_benchmark_adversary_command_takes_the_box_count(tmp_path, capsys):
+    import json
+
+    from launchers import train_benchmark_adversary
+    out = tmp_path / "two"
+    assert train_benchmark_adversary.main(["--n-moving", "2", "--episodes", "1",
+                                           "--episode-s", "0.4", "--output", str(out)]) == 0
+    assert json.loads((out / "config.json").read_text())["env"]["n_moving"] == 2
+    assert "--n-moving 2" in (out / "COMMAND").read_text()
+    capsys.readouterr()
+    assert train_benchmark_adversary.main(["--n-moving", "6", "--output",
+                                           str(tmp_path / "six")]) == 2
+    assert "error: n_moving=6: the benchmark room holds" in capsys.readouterr().err
+    assert not (tmp_path / "six").exists()
+
+
+def test_the_one_box_benchmark_adversary_trains_as_the_single_box_code(tmp_path):
+    """A tiny one-box training's log, as the single-box code gave it (recorded before the
+    box count and the SAC settings were fields), in the paper's benchmark room."""
+    import json
+
+    from agents.sac_config import SACConfig
+    from hiqarl.benchmark_adversary import BenchmarkAdversaryConfig, train_benchmark_adversary
+    assert BenchmarkAdversaryConfig().sac == dataclasses.replace(
+        SACConfig(), initial_replay_size=256, warmup_transitions=500)
+    assert BenchmarkAdversaryConfig().n_moving == 1
+    cfg = BenchmarkAdversaryConfig(episodes=3, episode_s=0.4, sac=SACConfig(**SMALL_SAC))
+    rows = train_benchmark_adversary(cfg, _gait(), tmp_path, quiet=True)
+    # recorded on one CPU; another CPU's vector kernels round differently (docs/reproduction.md)
+    assert [r["adversary_return"] for r in rows] == pytest.approx([0.9797, 2.1392, 2.3221],
+                                                                  rel=1e-3)
+    stored = json.loads((tmp_path / "config.json").read_text())
+    assert (stored["env"]["layout"], stored["env"]["n_moving"]) == ("benchmark", 1)
+
+
+# ---------------------------------------------------------------- the Gymnasium task
+
+def test_the_gymnasium_task_moves_two_boxes_with_the_benchmark_adversary():
+    import gymnasium
+
+    import hiqarl  # noqa: F401  (registers the task)
+    from environments.navigation_config import NavigationEnvConfig
+    from hiqarl.benchmark import BENCHMARK_ADVERSARY
+    config = dataclasses.replace(NavigationEnvConfig(), episode_s=1.0, n_moving=2,
+                                 observed_obstacles=2)
+    env = gymnasium.make("hiqarl/Go1Navigation-v0", config=config,
+                         adversary=BENCHMARK_ADVERSARY)
+    adversary = env.unwrapped.adversary
+    assert isinstance(adversary, SharedAdversary) and adversary.boxes == 2
+    assert env.unwrapped.temperature == 1e-3
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape == (3 * (11 + 2),)  # 3 frames, K = 2
+    y = [env.unwrapped.mdp.moving_y[0].copy()]
+    for _ in range(3):
+        obs, reward, terminated, truncated, info = env.step(np.zeros(3, dtype=np.float32))
+        y.append(env.unwrapped.mdp.moving_y[0].copy())
+        assert obs.shape == (39,) and math.isfinite(reward)
+        assert info["adversary_rewards"].shape == (2,)
+        assert info["adversary_reward"] == pytest.approx(np.mean(info["adversary_rewards"]))
+    assert all(len({float(v[b]) for v in y}) > 1 for b in (0, 1))  # both boxes moved
+    env.close()
+
+
+def test_the_one_box_gymnasium_task_steps_as_the_single_box_code():
+    """The default task with the benchmark adversary: rewards and Table 5 rewards of its first
+    steps as the single-box code gave them (recorded before several boxes were accepted)."""
+    import gymnasium
+
+    import hiqarl  # noqa: F401
+    from environments.navigation_config import NavigationEnvConfig
+    from hiqarl.benchmark import BENCHMARK_ADVERSARY, load_adversary
+    env = gymnasium.make("hiqarl/Go1Navigation-v0", config=dataclasses.replace(
+        NavigationEnvConfig(), episode_s=1.0), adversary=BENCHMARK_ADVERSARY)
+    assert np.array_equal(env.unwrapped.adversary.obs_slice,
+                          load_adversary(BENCHMARK_ADVERSARY).obs_slice)  # as saved
+    env.reset(seed=4)
+    actions = np.random.default_rng(0).uniform(-1, 1, (3, 3)).astype(np.float32)
+    steps = [env.step(a) for a in actions]
+    # recorded on one CPU; another CPU's vector kernels round differently (docs/reproduction.md)
+    assert [s[1] for s in steps] == pytest.approx([float.fromhex(h) for h in (
+        "-0x1.c580940cee4b4p+1", "-0x1.ed13631d67b57p+2", "-0x1.ec7cccf389859p+2")], rel=1e-6)
+    assert [s[4]["adversary_reward"] for s in steps] == pytest.approx([float.fromhex(h) for h in (
+        "0x1.135d49b7ea13cp-1", "0x1.1cead2fd6bb1dp-1", "0x1.255443d924015p-1")], rel=1e-6)
+    assert sorted(steps[0][4]) == ["adversary_reward", "collided", "distance", "fell",
+                                   "reached", "success"]
+    env.close()
+
+
+# ---------------------------------------------------------------- a saved adversary's entries
+
+def test_a_saved_adversary_reads_its_box_wherever_the_protagonists_observation_puts_it():
+    from agents.navigation_agents import adversary_for, build_adversary
+    from hiqarl.benchmark import BENCHMARK_ADVERSARY, BENCHMARK_ENV, load_adversary
+    saved = load_adversary(BENCHMARK_ADVERSARY)
+    assert adversary_for(saved, _env(BENCHMARK_ENV)) is saved  # the room it was trained in
+    # K = 2: the navigation block is 6 entries wider, so the box's block starts at 96
+    env = _env(dataclasses.replace(BENCHMARK_ENV, observed_obstacles=2))
+    played = adversary_for(saved, env)
+    assert type(played) is DecimatedAgent and played.inner is saved.inner
+    assert played.obs_slice.tolist() == list(range(96, 102)) + [102]
+    # a shared adversary of two boxes moves one box, or three
+    shared = build_adversary(_env(n_moving=2), "greedy")
+    one = adversary_for(shared, env)
+    assert type(one) is DecimatedAgent and one.obs_slice.tolist() == list(range(96, 102))
+    three = adversary_for(shared, _env(n_moving=3))
+    assert three.boxes == 3 and three.inner is shared.inner
+    with pytest.raises(ValueError, match="reading 34 entries per box"):
+        adversary_for(DecimatedAgent(env.info, shared.inner, 5, np.arange(57, 91)), env)

@@ -47,7 +47,7 @@ class PPOConfig:
     """Critic learning rate (Adam)."""
     lr_bounds: tuple[float, float] = (1e-5, 1e-3)
     """The KL schedule keeps the actor learning rate in this range (with 64-sample minibatches
-    an upper bound of 1e-2, rsl_rl's, collapsed the policy std within 1M steps here)."""
+    rsl_rl's upper bound of 1e-2 collapsed the policy std: docs/notes/locomotion.md)."""
     max_grad_norm: float = 1.0
     """Actor gradient-norm clip."""
     actor_hidden: tuple[int, ...] = (128, 128, 128)
@@ -57,7 +57,8 @@ class PPOConfig:
     critic_hidden: tuple[int, ...] = (256, 256, 128)
     """Critic hidden layers (not in the paper)."""
     activation: str = "relu"
-    """Hidden activation: elu, relu or tanh (ELU is ~10x slower than ReLU in torch's CPU build)."""
+    """Hidden activation: elu, relu or tanh (ELU is far slower than ReLU in torch's CPU build:
+    docs/notes/performance.md)."""
     init_std: float = 0.8
     """Initial policy standard deviation in normalised action units."""
     normalize_observations: bool = True
@@ -92,7 +93,7 @@ class DiagonalGaussianTorchPolicy(GaussianTorchPolicy):
     def draw_action(self, state):
         """A sampled action: mean and noise in one acting pass of the network (an
         :class:`agents.networks.MLP`, ``MLP.act``)."""
-        # numpy's float32 cast (the same rounding as torch's), ~2x cheaper in the collection loop
+        # numpy's float32 cast (the same rounding as torch's), cheaper in the collection loop
         s = torch.from_numpy(np.asarray(state, dtype=np.float32))
         with torch.inference_mode():
             action = self._mu.model.network.act(s, noise_log_std=self._log_sigma)

@@ -41,7 +41,8 @@ class Go1SimConfig:
     contacts: Literal["feet", "full"] = "feet"
     """'feet': only foot-floor contacts (fast; Playground). 'full': every Menagerie collision geom."""
     cone: Literal["pyramidal", "elliptic"] = "pyramidal"
-    """Friction cone. Pyramidal is ~2x faster than Menagerie's elliptic cone here."""
+    """Friction cone. Pyramidal (Playground's) steps faster than Menagerie's elliptic cone
+    (docs/performance.md)."""
     impratio: float = 1.0
     """Frictional-to-normal impedance ratio (Menagerie ships 100 with the elliptic cone)."""
     iterations: int = 10

@@ -92,7 +92,7 @@ class NavigationEnvConfig:
     """Adversary action 1 moves the obstacle at this lateral speed (m/s). The paper is silent.
     0.3 m/s leaves a rational blocker beatable: its 0.8-m box can cover the lane up to 0.1 m
     from the walls, so at 0.6 m/s (faster than the robot's ~0.4-0.6 m/s sideways) it could
-    shadow every feint. With quick runs at 0.6, no method ever reached the target against it."""
+    shadow every feint (docs/deviations.md)."""
     reach_radius: float = 0.5
     """Target reached within this distance (m), Table 4."""
     stall_speed: float = 0.1

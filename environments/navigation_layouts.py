@@ -215,8 +215,8 @@ LAYOUTS["training_lanes"] = dataclasses.replace(
 LAYOUTS["benchmark_lanes"] = dataclasses.replace(
     LAYOUTS["benchmark"], name="benchmark_lanes", moving_obstacle_x_range=(-2.0, 2.0))
 # The first benchmark, kept for comparison: the same room with two inner walls forcing an S-shaped
-# path. Protagonists cannot see walls: 70 % of the benchmark episodes of the `quick` runs
-# ended on a wall (docs/reproduction.md).
+# path. Protagonists cannot see walls, so most of its episodes end on one
+# (docs/notes/reproduction.md).
 LAYOUTS["benchmark_walls"] = dataclasses.replace(
     LAYOUTS["benchmark"], name="benchmark_walls",
     walls=LAYOUTS["benchmark"].walls + (Box2D(-1.8, 1.6, 0.05, 0.9), Box2D(1.8, -1.6, 0.05, 0.9)))

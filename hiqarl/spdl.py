@@ -33,8 +33,8 @@ class SPDLConfig:
     init_rate: float = 50.0
     """Initial rate: mean temperature init_shape / init_rate = 1, like RARL's and SAC's initial
     alpha. Chosen over QARL's 1000 (mean 0.05), which on Table 5's reward scale is already nearly
-    rational, against the paper's "we start ... with a highly random adversary": with it, Hi-QARL's
-    online success was 0 after 73 paper-scale iterations while RARL's was 0.6-1.0 (docs/reproduction.md)."""
+    rational, against the paper's "we start ... with a highly random adversary" (the ablation:
+    docs/reproduction.md)."""
     target_shape: float = 1.0
     """Target mu = Gamma(1, 1e3): shape 1."""
     target_rate: float = 1000.0

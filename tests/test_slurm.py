@@ -387,6 +387,10 @@ def preempting_partition() -> str | None:
     return None
 
 
+PREEMPTED_ITERATIONS = 40
+"""The preempted run's length: seconds of tiny iterations left when the urgent job is submitted."""
+
+
 @slurm
 def test_a_preempted_task_is_requeued_by_slurm_and_resumes_identically(
         locomotion_dir, tmp_path, jobs, capsys):
@@ -399,13 +403,17 @@ def test_a_preempted_task_is_requeued_by_slurm_and_resumes_identically(
                     "bash launchers/local_slurm.sh configures them")
     base = ["--backend", "slurm", "--methods", "rarl", "--seeds", "0", "--runs-dir",
             str(tmp_path), "--experiment", "exp", "--partition", "debug", "--time", "20",
-            "--cpus", "1", "--mem", "1G", *tiny_overrides(locomotion_dir, 12)]
+            "--cpus", "1", "--mem", "1G", *tiny_overrides(locomotion_dir, PREEMPTED_ITERATIONS)]
     assert sweep.main(base) == 0
     group = tmp_path / "exp"
     jobs += submitted_ids(group)
     run = group / "rarl" / "seed-0"
-    wait_for_jobs(jobs, until=lambda: (run / "log.csv").exists() and
-                  len(read_log(run / "log.csv")) >= 2)
+    # the log itself polled, not squeue every 2 s: a fast node trains many tiny iterations in
+    # 2 s, and the urgent job must land while most of the run is still ahead
+    wait_for_jobs(jobs, until=lambda: (run / "log.csv").exists())
+    deadline = time.monotonic() + WAIT_S
+    while len(read_log(run / "log.csv")) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
     cpus = subprocess.run(["sinfo", "-h", "-N", "-p", "urgent", "-o", "%c"], capture_output=True,
                           text=True, check=True).stdout.split()[0]
     urgent = subprocess.run(
@@ -421,15 +429,15 @@ def test_a_preempted_task_is_requeued_by_slurm_and_resumes_identically(
     wait_for_jobs(jobs)
     first, second = read_attempts(run)  # one preempted attempt, one that finished the run
     assert first["outcome"] == "preempted" and first["exit_code"] == 143  # SIGTERM, caught
-    assert 2 <= first["iteration_end"] < 12 and first["restart_count"] == 0
+    assert 2 <= first["iteration_end"] < PREEMPTED_ITERATIONS and first["restart_count"] == 0
     assert second["outcome"] == "finished" and second["restart_count"] == 1
     assert second["iteration_start"] == first["iteration_end"]
     assert second["job_id"] == first["job_id"]  # the same job, requeued by SLURM
     started = float((tmp_path / "urgent.start").read_text())
     assert first["ended"] <= started <= second["started"]  # the urgent job ran in between
-    assert status_lines(capsys, *base) == {"rarl seed 0": "finished (12 iterations)"}
+    assert status_lines(capsys, *base) == {"rarl seed 0": f"finished ({PREEMPTED_ITERATIONS} iterations)"}
     # the same run uninterrupted, here
-    trainer_for("rarl", 0, "quick", tiny_overrides(locomotion_dir, 12), "straight",
+    trainer_for("rarl", 0, "quick", tiny_overrides(locomotion_dir, PREEMPTED_ITERATIONS), "straight",
                 tmp_path).train(quiet=True)
     straight = tmp_path / "straight" / "rarl" / "seed-0"
     assert without_timing(read_log(straight / "log.csv")) == \

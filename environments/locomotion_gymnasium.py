@@ -4,7 +4,7 @@ physics, observations, rewards, command resampling and pushes, with float32 spac
 both Gymnasium tasks share: their render modes, the frame renderer and float32 boxes."""
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 import gymnasium
 import mujoco
@@ -38,6 +38,32 @@ class BatchFrameRenderer:
 
     def close(self) -> None:
         self._renderer.close()
+
+
+class TaskFrames:
+    """The frames a Gymnasium task's ``render()`` returns: its renderer made on the first frame
+    and closed with the task; without a render mode, Gymnasium's warning and no frame."""
+
+    def __init__(self, render_mode: str | None, width: int, height: int):
+        self.render_mode = render_mode
+        self._size = (int(width), int(height))
+        self._renderer: BatchFrameRenderer | None = None
+
+    def frame(self, env: Go1Locomotion, camera: Callable[[], mujoco.MjvCamera]
+              ) -> np.ndarray | None:
+        """Simulation 0 of ``env`` seen by the camera ``camera()`` sets up."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() needs a render_mode, e.g. "
+                                  "gymnasium.make(id, render_mode='rgb_array')")
+            return None
+        if self._renderer is None:
+            self._renderer = BatchFrameRenderer(env, *self._size)
+        return self._renderer.render(camera())
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
 
 def check_render_mode(render_mode: str | None) -> None:
@@ -91,8 +117,7 @@ class Go1LocomotionEnv(gymnasium.Env):
         self.action_space = (float32_box(-np.ones_like(low), np.ones_like(high))
                              if normalized_actions else float32_box(low, high))
         self.observation_space = float32_box(np.full(OBS_DIM, -np.inf), np.full(OBS_DIM, np.inf))
-        self._size = (int(width), int(height))
-        self._renderer: BatchFrameRenderer | None = None
+        self._frames = TaskFrames(render_mode, width, height)
         self._steps = 0
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -122,20 +147,15 @@ class Go1LocomotionEnv(gymnasium.Env):
 
     def render(self) -> np.ndarray | None:
         """With ``render_mode="rgb_array"``: the robot seen by a camera following its trunk."""
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() needs a render_mode, e.g. "
-                                  "gymnasium.make(id, render_mode='rgb_array')")
-            return None
-        if self._renderer is None:
-            self._renderer = BatchFrameRenderer(self.mdp, *self._size)
+        return self._frames.frame(self.mdp, self._camera)
+
+    def _camera(self) -> mujoco.MjvCamera:
         camera = mujoco.MjvCamera()
         camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         camera.trackbodyid = self.mdp.batch.model.body("trunk").id
         camera.distance, camera.elevation, camera.azimuth = 1.6, -20.0, 135.0
-        return self._renderer.render(camera)
+        return camera
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._frames.close()
         self.mdp.close()

@@ -115,3 +115,15 @@ def reports_refusals(main: Callable[..., int | None]) -> Callable[..., int]:
             print(f"error: {err}", file=sys.stderr)
             return 2
     return wrapped
+
+
+def train_in_folder(trainer, folder: Path, quiet: bool, command: list[str]):
+    """``trainer.train``'s summary; where the run folder cannot be written (a read-only or full
+    disk, a folder that vanished) one ``error: ...`` line and ``None``, the launcher's exit 2."""
+    try:
+        return trainer.train(quiet=quiet, command=command)
+    except HiqarlError:
+        raise
+    except OSError as err:
+        print(f"error: cannot write the run folder {folder}: {err}", file=sys.stderr)
+        return None

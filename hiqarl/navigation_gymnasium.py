@@ -18,8 +18,8 @@ from agents.locomotion_policy import LocomotionPolicy
 from agents.navigation_agents import adversary_for, build_adversary, decision_info
 from agents.temperature_slot import with_temperature
 from agents.uniform_random import StillAgent
-from environments.locomotion_gymnasium import (RENDER_MODES, BatchFrameRenderer,
-                                               check_render_mode, float32_box)
+from environments.locomotion_gymnasium import (RENDER_MODES, TaskFrames, check_render_mode,
+                                               float32_box)
 from environments.navigation import Go1Navigation
 from environments.navigation_config import NavigationEnvConfig
 from foundation.checkpoint import load_saved_agent
@@ -89,8 +89,7 @@ class Go1NavigationEnv(gymnasium.Env):
         """The temperature the saved adversary reads (Hi-QARL); None for one that reads none."""
         self._obs = np.zeros(obs_dim)
         self._ended = True  # until the first reset
-        self._size = (int(width), int(height))
-        self._renderer: BatchFrameRenderer | None = None
+        self._frames = TaskFrames(render_mode, width, height)
 
     def _protagonist(self, locomotion: LocomotionPolicy) -> HierarchicalNavigationAgent:
         """The hierarchical agent as :func:`agents.navigation_agents.build_protagonist` builds
@@ -164,22 +163,17 @@ class Go1NavigationEnv(gymnasium.Env):
     def render(self) -> np.ndarray | None:
         """With ``render_mode="rgb_array"``: the room from above, with the robot, the boxes and
         the target."""
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() needs a render_mode, e.g. "
-                                  "gymnasium.make(id, render_mode='rgb_array')")
-            return None
-        if self._renderer is None:
-            self._renderer = BatchFrameRenderer(self.mdp, *self._size)
+        return self._frames.frame(self.mdp, self._camera)
+
+    def _camera(self) -> mujoco.MjvCamera:
         camera = mujoco.MjvCamera()
         camera.lookat[:] = (0.0, 0.0, 0.0)
         camera.distance = 1.6 * max(abs(w.x) + w.hx for w in self.mdp.layout.walls) + 2.0
         camera.elevation, camera.azimuth = -60.0, 90.0
-        return self._renderer.render(camera)
+        return camera
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._frames.close()
         self.mdp.close()
 
 

@@ -18,10 +18,9 @@ from pathlib import Path
 from agents.locomotion_policy import LocomotionPolicy
 from environments.navigation import Go1Navigation
 from foundation.config import parse_seed
-from foundation.errors import HiqarlError
 from foundation.paths import RUNS_DIR
 from hiqarl.adversarial_training import PRESETS, trainer_for
-from hiqarl.command_arguments import CommandParser, reports_refusals
+from hiqarl.command_arguments import CommandParser, reports_refusals, train_in_folder
 from hiqarl.methods import METHODS
 
 
@@ -45,12 +44,8 @@ def main(argv: list[str] | None = None) -> int:
         env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
         LocomotionPolicy.load(cfg.locomotion_path).check_compatible(env.cfg.sim, cfg.env.commands)
     command = ["python", "launchers/train.py"] + (argv if argv is not None else sys.argv[1:])
-    try:
-        summary = trainer.train(quiet=args.quiet, command=command)
-    except HiqarlError:
-        raise
-    except OSError as err:  # a read-only or full disk, a folder that vanished
-        print(f"error: cannot write the run folder {trainer.run.path}: {err}", file=sys.stderr)
+    summary = train_in_folder(trainer, trainer.run.path, args.quiet, command)
+    if summary is None:
         return 2
     print(f"{trainer.run.path}: {summary}")
     return 0

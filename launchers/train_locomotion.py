@@ -20,9 +20,8 @@ from pathlib import Path
 from environments.locomotion import Go1Locomotion
 from foundation.atomic_io import atomic_write_folder
 from foundation.config import override, parse_overrides, parse_seed
-from foundation.errors import HiqarlError
 from foundation.paths import RUNS_DIR
-from hiqarl.command_arguments import CommandParser, reports_refusals
+from hiqarl.command_arguments import CommandParser, reports_refusals, train_in_folder
 from hiqarl.locomotion_training import (
     PRESETS,
     LocomotionTrainConfig,
@@ -63,12 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     command = ["python", "launchers/train_locomotion.py"] + (argv if argv is not None else sys.argv[1:])
     if trainer.finished:
         print(f"{run_dir} is finished; nothing to do")
-    try:
-        summary = trainer.train(quiet=args.quiet, command=command)
-    except HiqarlError:
-        raise
-    except OSError as err:  # a read-only or full disk, a folder that vanished
-        print(f"error: cannot write the run folder {run_dir}: {err}", file=sys.stderr)
+    summary = train_in_folder(trainer, run_dir, args.quiet, command)
+    if summary is None:
         return 2
     print(f"done: {summary}")
     if args.export:

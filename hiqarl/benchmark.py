@@ -325,13 +325,21 @@ def evaluate_run(run: Path, method: str, cfg: BenchmarkConfig, adversary_path: P
 
 def evaluate_calibration(group: Path, cfg: BenchmarkConfig, adversary_path: Path,
                          locomotion_path: Path, force: bool = False,
-                         file: str = "benchmark.json") -> Iterator[str]:
+                         file: str = "benchmark.json",
+                         game: dict[str, Any] | None = None) -> Iterator[str]:
     """Play the protocol's episodes with each calibration protagonist over
     ``locomotion_path``'s gait, as the experiment's runs are played (same settings), into
     ``group/calibration/<name>/<file>``; yields one line per protagonist. Already evaluated
-    with these settings: skipped."""
-    # the walkers play the experiment's game: its runs' obstacle speed, else the adversary's
-    game = group_game(group, list(METHODS))
+    with these settings: skipped. ``game`` (:data:`GAME_ENV_FIELDS`, e.g. an obstacle speed)
+    is the walkers' game where the experiment holds no finished run; one its runs do not play
+    is refused in one line."""
+    # the walkers play the experiment's game: its runs' obstacle speed, else the one asked
+    # for, else the adversary's (the task's default against a scripted box)
+    runs_game = group_game(group, list(METHODS))
+    if game is not None and runs_game is not None and game != runs_game:
+        raise ConfigError(f"{group}'s runs play {runs_game}, not {game}: the calibration "
+                          "walkers play the experiment's game")
+    game = runs_game or game
     if game is None and cfg.trained_adversary:
         game = adversary_game(adversary_path)
     cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, **(game or {})))

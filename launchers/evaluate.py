@@ -75,6 +75,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="evaluate the scripted calibration protagonists alone")
     parser.add_argument("--locomotion", type=Path, default=PRETRAINED_DIR / "locomotion",
                         help="the gait of the calibration protagonists")
+    parser.add_argument("--obstacle-speed", type=float, default=None,
+                        help="the box's speed (m/s) the calibration protagonists meet where "
+                        "the experiment holds no finished run (default: the adversary's; "
+                        "against a scripted box, the task's)")
     add_jobs(parser, text="runs evaluated in parallel processes")
     args = parser.parse_args(argv)
     check_methods(args.methods)
@@ -89,6 +93,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes is not None:
         cfg = dataclasses.replace(cfg, episodes=args.episodes)
     cfg.validate()
+    game = None
+    if args.obstacle_speed is not None:
+        if not args.obstacle_speed > 0:
+            raise ConfigError(f"--obstacle-speed {args.obstacle_speed} must be > 0 (m/s)")
+        if not args.only_calibration:
+            raise ConfigError("--obstacle-speed sets the calibration walkers' game: use it with "
+                              "--only-calibration (runs play their training's speed)")
+        game = {"obstacle_speed": args.obstacle_speed}
     if cfg.trained_adversary:
         load_adversary(adversary)  # fail before any work
     group = args.runs_dir / args.experiment
@@ -98,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             print(line)
     if not args.no_calibration:
         for line in evaluate_calibration(group, cfg, adversary, args.locomotion,
-                                         args.force, file):
+                                         args.force, file, game):
             print(line)
     return 0
 

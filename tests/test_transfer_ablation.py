@@ -264,3 +264,23 @@ def test_an_adversary_plays_only_runs_of_its_own_obstacle_speed(tmp_path, capsys
     (bare / "agent.msh").write_bytes((BENCHMARK_ADVERSARY / "agent.msh").read_bytes())
     with pytest.raises(ConfigError, match="holds no config.json"):
         check_same_game(bare, BENCHMARK_ENV, "a run")
+    # the scripted walkers meet the greedy blocker at a speed asked for, where no run fixes one
+    walkers = ["--experiment", "walkers", "--runs-dir", str(tmp_path), "--episodes", "1",
+               "--protocol", "benchmark-greedy", "--only-calibration"]
+    assert evaluate.main([*walkers, "--obstacle-speed", "0.45"]) == 0
+    for name in ("straight", "swerve"):
+        stored = json.loads((tmp_path / "walkers" / "calibration" / name /
+                             "benchmark_greedy.json").read_text())
+        assert stored["settings"]["env"]["obstacle_speed"] == 0.45
+        assert len(stored["episodes"]) == 1
+    capsys.readouterr()
+    refused = [  # each one line before any episode: another game than the runs', a bad speed,
+        ["--experiment", "fast", "--runs-dir", str(tmp_path), "--episodes", "1",  # runs' speed
+         "--protocol", "benchmark-greedy", "--only-calibration", "--obstacle-speed", "0.45"],
+        [*walkers, "--obstacle-speed", "0"],
+        [*walkers[:-1], "--obstacle-speed", "0.45"]]  # the runs play their training's speed
+    for argv in refused:
+        assert evaluate.main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "error:" in err, argv
+    assert not (tmp_path / "fast" / "calibration").exists()

@@ -306,9 +306,10 @@ def benchmark_settings(cfg: BenchmarkConfig, adversary_path: str | Path) -> dict
 
 
 def evaluate_run(run: Path, method: str, cfg: BenchmarkConfig, adversary_path: Path,
-                 settings: dict[str, Any], file: str = "benchmark.json") -> str:
+                 settings: dict[str, Any], file: str = "benchmark.json",
+                 out_dir: Path | None = None) -> str:
     """Play the protocol's episodes with the run's protagonist, in the run's observation
-    settings; write them to the run's ``file`` atomically."""
+    settings; write them to ``file`` in the run folder (or ``out_dir``) atomically."""
     protagonist = load_saved_agent(run, "protagonist")
     observed = as_played_by(cfg.env, run)
     if cfg.trained_adversary:
@@ -316,7 +317,7 @@ def evaluate_run(run: Path, method: str, cfg: BenchmarkConfig, adversary_path: P
     episodes = evaluate_protagonist(protagonist, protocol_adversary(cfg, adversary_path),
                                     dataclasses.replace(cfg, env=observed))
     rate = success_rate(episodes)
-    atomic_write_json(run / file, {
+    atomic_write_json(Path(out_dir or run) / file, {
         "settings": settings, "method": method, "run": run.name, "success_rate": rate,
         "observation": {k: getattr(observed, k) for k in OBSERVED_ENV_FIELDS},
         "game": game_of(observed), "episodes": episodes})

@@ -36,6 +36,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "adversary-curves": ("launchers.plot_adversary_curves", "the learning curves of the "
                          "benchmark adversaries and best responders"),
     "compare": ("launchers.compare_learners", "two experiments' learning, seed by seed"),
+    "ship-protagonist": ("launchers.ship_protagonist", "ship the protagonist of an "
+                         "experiment's median seed (the one the quickstart plays)"),
     "play": ("launchers.play_navigation", "play (and film) navigation episodes"),
     "train-locomotion": ("launchers.train_locomotion", "train the PPO locomotion policy"),
     "evaluate-locomotion": ("launchers.evaluate_locomotion", "velocity tracking and falls"),

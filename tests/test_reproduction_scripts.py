@@ -262,15 +262,54 @@ def test_plots_from_stored_logs(tmp_path):
     assert values.mean(axis=0) == pytest.approx([0.105, 0.205, 0.305, 0.405])
 
 
+def test_the_shipped_protagonist_is_the_median_seeds(tmp_path):
+    """The rule by hand: rates 0.5, 0.2, 0.8, 0.2 for seeds 0-3 sort as (0.2, seed 1),
+    (0.2, seed 3), (0.5, seed 0), (0.8, seed 2); the lower middle of four is seed 3. An
+    unfinished run does not count; a finished one without outcomes is refused."""
+    from foundation.errors import StoredRunsError
+    from hiqarl.benchmark import PROTOCOLS, BENCHMARK_ADVERSARY, benchmark_settings
+    from hiqarl.shipped_protagonist import median_run
+    settings = benchmark_settings(PROTOCOLS["benchmark"].cfg, BENCHMARK_ADVERSARY)
+    for seed, rate in enumerate([0.5, 0.2, 0.8, 0.2, 0.0]):
+        run = tmp_path / "exp" / "hiqarl" / f"seed-{seed}"
+        run.mkdir(parents=True)
+        (run / "benchmark.json").write_text(json.dumps(
+            {"settings": settings, "success_rate": rate, "episodes": []}))
+        if seed < 4:  # seed 4 unfinished
+            (run / "done.json").write_text("{}")
+    run, rates = median_run(tmp_path / "exp", "hiqarl")
+    assert run.name == "seed-3" and rates == {0: 0.5, 1: 0.2, 2: 0.8, 3: 0.2}
+    (tmp_path / "exp" / "hiqarl" / "seed-2" / "benchmark.json").unlink()
+    with pytest.raises(StoredRunsError, match="seed-2 has no benchmark.json"):
+        median_run(tmp_path / "exp", "hiqarl")
+
+
 def test_quickstart_trains_evaluates_and_draws_then_skips_on_rerun(tmp_path, capsys):
     """The README's main job end to end on a tiny budget: a Hi-QARL run, its benchmark
-    evaluation against the shipped benchmark adversary, and the picture; a rerun redoes nothing."""
-    from launchers import quickstart
+    evaluation against the shipped benchmark adversary, and the picture; then a shipped
+    protagonist (here one shipped from a tiny run of its own) on the same episodes, with its
+    picture and GIF; a rerun redoes nothing."""
+    from launchers import evaluate, quickstart, ship_protagonist
     small = {"batch_size": 8, "initial_replay_size": 8, "warmup_transitions": 8, "hidden": "(16,)",
              "compile": "false"}
     overrides = ["iterations=1", "env.episode_s=0.4", "schedule.temperatures_per_iteration=1"] + [
         f"{agent}.{k}={v}" for agent in ("protagonist", "adversary") for k, v in small.items()]
-    args = ["--episodes", "1", "--output", str(tmp_path), *overrides]
+    shipped = tmp_path / "shipped"
+    args = ["--episodes", "1", "--output", str(tmp_path), "--shipped", str(shipped), *overrides]
+    assert quickstart.main(args) == 2  # no protagonist shipped there: refused before any work
+    assert "holds no SHIPPED.json" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists()
+    bench = ["--experiment", "exp", "--runs-dir", str(tmp_path / "ship")]
+    assert train.main(["--method", "hiqarl", "--config", "quick", "--seed", "1", "--quiet",
+                       *bench, *overrides]) == 0
+    assert evaluate.main([*bench, "--episodes", "1", "--no-calibration"]) == 0
+    assert ship_protagonist.main([*bench, "--output", str(shipped)]) == 0
+    record = json.loads((shipped / "SHIPPED.json").read_text())
+    source = tmp_path / "ship" / "exp" / "hiqarl" / "seed-1"
+    assert record["made_from"] == str(source) and list(record["success_rates"]) == ["1"]
+    assert (shipped / "protagonist.msh").read_bytes() == (source / "protagonist.msh").read_bytes()
+    assert "ship_protagonist.py --experiment exp" in (shipped / "COMMAND").read_text()
+    capsys.readouterr()
     assert quickstart.main(args) == 0
     run = tmp_path / "runs" / "quick" / "hiqarl" / "seed-0"
     result = json.loads((run / "benchmark.json").read_text())
@@ -278,11 +317,20 @@ def test_quickstart_trains_evaluates_and_draws_then_skips_on_rerun(tmp_path, cap
     assert result["settings"]["temperature"] == 1e-3
     assert (tmp_path / "benchmark_episode.png").stat().st_size > 10_000
     first = result["episodes"][0]  # the picture is the benchmark's first episode
-    assert f"{first['length']} steps, success={first['success']}" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert f"{first['length']} steps, success={first['success']}" in out
+    played = json.loads((tmp_path / "shipped_protagonist" / "benchmark.json").read_text())
+    assert played["settings"] == result["settings"] and len(played["episodes"]) == 1
+    assert (f"success rate {played['success_rate']:.2f} over 1 benchmark episodes" in out)
+    first = played["episodes"][0]
+    assert f"shipped_episode.png: {first['length']} steps, success={first['success']}" in out
+    assert (tmp_path / "shipped_episode.png").stat().st_size > 10_000
+    assert ((tmp_path / "shipped_episode.gif").stat().st_size > 10_000
+            if "MUJOCO_GL=" in out else "no GIF" in out)
     log = (run / "log.csv").read_text().splitlines()
     assert quickstart.main(args) == 0
     out = capsys.readouterr().out
-    assert out.count("nothing to do") == 2 and "already evaluated" in out
+    assert "already evaluated" in out and out.count("nothing to do") == 3
     assert (run / "log.csv").read_text().splitlines() == log
 
 

@@ -4,7 +4,8 @@
 1. online success rate of RARL vs Hi-QARL against their own adversaries (Fig. F:exp_perf);
 2. the adversary's policy entropy, RARL vs Hi-QARL (Fig. F:exp_ent);
 3. Hi-QARL's mean sampled temperature (Fig. F:exp_temp);
-each against training iterations: the mean over seeds and a band of +- one standard deviation;
+each against training iterations: the mean over seeds and its 95 % t-interval across seeds
+(:func:`seed_band`; none for one seed);
 and, where the runs were evaluated, 4. the success rate per method and protocol (the fixed
 benchmark against each benchmark adversary, the best response): the mean over seeds with its
 95 % t-interval and each seed as a dot, the calibration protagonists with their Wilson intervals
@@ -48,6 +49,19 @@ def curves(runs: list[Path], key: str) -> tuple[np.ndarray, np.ndarray]:
             np.array([[row[key] for row in log[:n]] for log in logs]))
 
 
+def seed_band(values: np.ndarray, level: float = 0.95
+              ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """Per iteration, the mean over the seeds (the rows of ``values``) and Student's t interval
+    of that mean at ``level`` (seeds as independent runs); None bounds for one seed."""
+    from scipy import stats
+    n = values.shape[0]
+    mean = np.nanmean(values, axis=0)
+    if n < 2:
+        return mean, None, None
+    half = stats.t.ppf(0.5 + level / 2, n - 1) * np.nanstd(values, axis=0, ddof=1) / np.sqrt(n)
+    return mean, mean - half, mean + half
+
+
 def figure(group: Path, key: str, out_dir: Path,
            folders: dict[str, list[Path]] | None = None) -> list[Path]:
     """Figure ``key`` of :data:`FIGURES` from the finished runs ``folders`` of ``group``
@@ -63,10 +77,11 @@ def figure(group: Path, key: str, out_dir: Path,
         x, values = curves(folders.get(method, []), key)
         if values.size == 0:
             continue
-        mean, std = np.nanmean(values, axis=0), np.nanstd(values, axis=0)
+        mean, low, high = seed_band(values)
         n = len(values)
         ax.plot(x, mean, label=f"{LABELS[method]} ({n} seed{'' if n == 1 else 's'})")
-        ax.fill_between(x, mean - std, mean + std, alpha=0.25)
+        if low is not None:
+            ax.fill_between(x, low, high, alpha=0.25)
         plotted = True
     if not plotted:
         plt.close(fig)
@@ -76,7 +91,7 @@ def figure(group: Path, key: str, out_dir: Path,
     ax.set_xlabel("training iteration")
     ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, title="mean, 95 % t-interval over seeds", title_fontsize=7)
     return atomic_save_figure(fig, out_dir, name)
 
 

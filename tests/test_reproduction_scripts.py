@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from foundation.paths import REPO_ROOT
@@ -260,6 +261,16 @@ def test_plots_from_stored_logs(tmp_path):
     x, values = training_plots.curves(sorted((tmp_path / "exp" / "hiqarl").glob("seed-*")), "success_rate")
     assert list(x) == [1, 2, 3, 4]
     assert values.mean(axis=0) == pytest.approx([0.105, 0.205, 0.305, 0.405])
+
+
+def test_the_training_curves_band_is_the_t_interval_over_seeds():
+    """Two seeds [0, 1] and [1, 3]: means 0.5 and 2, sample std 0.7071 and 1.4142, standard
+    errors 0.5 and 1; t(0.975, 1 dof) = 12.706, so half-widths 6.353 and 12.706."""
+    mean, low, high = training_plots.seed_band(np.array([[0.0, 1.0], [1.0, 3.0]]))
+    assert mean == pytest.approx([0.5, 2.0])
+    assert high - mean == pytest.approx([6.3531, 12.7062], abs=1e-3)
+    assert mean - low == pytest.approx(high - mean)
+    assert training_plots.seed_band(np.array([[0.2, 0.4]]))[1:] == (None, None)
 
 
 def test_the_shipped_protagonist_is_the_median_seeds(tmp_path):

@@ -16,8 +16,6 @@ results only.
 """
 from __future__ import annotations
 
-import contextlib
-import io
 import sys
 from pathlib import Path
 
@@ -31,7 +29,7 @@ from hiqarl.stored_runs import (
     CALIBRATION_LABELS,
     LABELS,
     METHOD_ORDER,
-    run_folders,
+    finished_runs,
 )
 
 
@@ -166,16 +164,14 @@ def stored_tables(group: Path) -> dict[str, dict[str, dict]]:
     """Every evaluated protocol's table rows of the experiment folder ``group``, the paper's
     protocol first where it was played. Unfinished runs are left out and counted in the one
     line of the :class:`StoredRunsError` raised when no run was evaluated."""
-    left_out = io.StringIO()  # run_folders names the unfinished runs it leaves out
-    with contextlib.redirect_stderr(left_out):
-        folders = run_folders(group)
+    folders, left_out = finished_runs(group)
     tables = {protocol: summarise(group, file, NESTED_SETTINGS)
               for protocol, file in protocol_files().items() if evaluated(folders, file)}
     if not tables:
         raise StoredRunsError(f"{group} holds no evaluated runs (run hiqarl evaluate)"
-                              + (f"; {left_out.getvalue().strip()}"
-                                 if left_out.getvalue() else ""))
-    sys.stderr.write(left_out.getvalue())
+                              + (f"; {left_out}" if left_out else ""))
+    if left_out:
+        print(left_out, file=sys.stderr)
     return tables
 
 

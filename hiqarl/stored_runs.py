@@ -27,6 +27,15 @@ def run_folders(group: Path) -> dict[str, list[Path]]:
     """Finished run folders (those with ``done.json``) per method, sorted by seed, of one
     experiment; unfinished ones (still training, or stopped) are named in one line on stderr and
     left out, so that a table or a figure never mixes a partial training log in."""
+    folders, left_out = finished_runs(group)
+    if left_out:
+        print(left_out, file=sys.stderr)
+    return folders
+
+
+def finished_runs(group: Path) -> tuple[dict[str, list[Path]], str]:
+    """:func:`run_folders`' folders, and the line naming the unfinished runs left out ("" when
+    none), for a caller that says it itself."""
     if not group.is_dir():
         raise StoredRunsError(f"{group} is not a results folder of an experiment" + (
             " (without a clone, experiments are read from ./runs; the paper's stored results "
@@ -39,11 +48,11 @@ def run_folders(group: Path) -> dict[str, list[Path]]:
         unfinished += [run for run in runs if run not in finished]
         if finished:
             out[m] = finished
-    if unfinished:
-        print(f"leaving out {len(unfinished)} unfinished run(s) of {group} (no done.json): "
-              + ", ".join(str(run.relative_to(group)) for run in unfinished), file=sys.stderr)
+    left_out = (f"leaving out {len(unfinished)} unfinished run(s) of {group} (no done.json): "
+                + ", ".join(str(run.relative_to(group)) for run in unfinished)
+                if unfinished else "")
     check_one_config(group, [r for runs in out.values() for r in runs])
-    return out
+    return out, left_out
 
 
 def check_one_config(group: Path, runs: list[Path]) -> None:

@@ -15,8 +15,6 @@ Reads stored results only (each run's ``log.csv``, ``benchmark.json``, ``benchma
 """
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import sys
 from pathlib import Path
@@ -28,7 +26,7 @@ from foundation.errors import StoredRunsError
 from hiqarl.benchmark import BenchmarkConfig
 from hiqarl.best_response import LABELS as BEST_RESPONSE_LABELS, NESTED_SETTINGS, RESULT_FILES
 from hiqarl.stored_runs import (CALIBRATION_LABELS, LABELS, calibration_results,
-                                read_log, run_folders)
+                                finished_runs, read_log, run_folders)
 from hiqarl.success_statistics import t_interval, wilson_interval
 
 FIGURES = {
@@ -158,13 +156,11 @@ def write_figures(group: Path, out_dir: Path) -> list[Path]:
     """Every figure of the module docstring that the experiment folder ``group`` has data for,
     written into ``out_dir``; its finished runs are read once (unfinished ones named in one
     line on stderr)."""
-    left_out = io.StringIO()  # run_folders names the unfinished runs it leaves out
-    with contextlib.redirect_stderr(left_out):
-        folders = run_folders(group)
+    folders, left_out = finished_runs(group)
     try:
         written = [path for key in FIGURES for path in figure(group, key, out_dir, folders)]
     except StoredRunsError as err:  # one line, the runs left out named in it
-        raise StoredRunsError(f"{err}" + (f"; {left_out.getvalue().strip()}"
-                                          if left_out.getvalue() else "")) from None
-    sys.stderr.write(left_out.getvalue())
+        raise StoredRunsError(f"{err}" + (f"; {left_out}" if left_out else "")) from None
+    if left_out:
+        print(left_out, file=sys.stderr)
     return written + protocol_figure(group, out_dir, folders)

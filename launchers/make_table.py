@@ -4,16 +4,20 @@
 
 Reads the experiment's folder ``<runs-dir>/<experiment>/`` (the clone's ``results/`` by default,
 or ``./runs`` without a clone) and writes the tables there, or into ``--output-dir``
-(:mod:`hiqarl.robustness_table` says what they hold). Prints the paper's protocol's table.
+(:mod:`hiqarl.robustness_table` says what they hold), and the trainings' cost (``cost.md``,
+``cost.json``: :mod:`hiqarl.training_cost`). Prints the paper's protocol's table.
 """
 from __future__ import annotations
 
 import sys
 
+from foundation.atomic_io import atomic_write_json, atomic_write_text
 from foundation.errors import StoredRunsError
 from hiqarl.command_arguments import experiment_arguments
 from hiqarl.robustness_table import markdown, stored_tables, write_tables
+from hiqarl.stored_runs import finished_runs
 from hiqarl.success_statistics import StatsExtraMissing
+from hiqarl.training_cost import cost_markdown, training_costs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,6 +28,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     written = write_tables(tables, experiment, out)
+    costs = training_costs(group, finished_runs(group)[0])
+    atomic_write_text(out / "cost.md", cost_markdown(costs, experiment))
+    atomic_write_json(out / "cost.json", costs)
+    written.append(out / "cost.md")
     first = next(iter(tables))  # the paper's protocol where it was played
     print(markdown(tables[first], experiment, first))
     if len(written) > 1:

@@ -143,7 +143,10 @@ def make_results(root: Path, rates: dict[str, list[float]], iterations: int = 4)
             rows += [f"{i},{0.1 * i + 0.01 * seed},{-0.5 * i},{0.05 / (i + 1)}"
                      for i in range(1, iterations + 1)]
             (run / "log.csv").write_text("\n".join(rows) + "\n")
-            (run / "done.json").write_text("{}")
+            # seed n trained (n + 1) x 1,800 s over 1,000 environment steps per iteration
+            (run / "done.json").write_text(json.dumps({
+                "train_wall_s": 1800.0 * (seed + 1), "env_steps": 1000 * iterations,
+                "iterations": iterations}))
     return group
 
 
@@ -185,6 +188,16 @@ def test_table_numbers_by_hand(tmp_path):
     assert "| Hi-QARL (ours) | 0.13 | 0.00 | 0.17 |" in md
     tex = (tmp_path / "out" / "table.tex").read_text()
     assert r"$0.40\pm0.20$ & $[0.20, 0.60]$" in tex and "percentile bootstrap" in tex
+    # the cost: Hi-QARL's three seeds 0.5 + 1 + 1.5 h, Random's four 0.5 + 1 + 1.5 + 2 h,
+    # Static's one 0.5 h; 11 runs, 3 + 3 + 0.5 + 5 = 11.5 core-hours in all
+    cost = json.loads((tmp_path / "out" / "cost.json").read_text())
+    assert cost["hiqarl"]["core_hours"] == pytest.approx(3.0)
+    assert cost["hiqarl"]["hours_per_run"] == pytest.approx(1.0)
+    assert (cost["random"]["least_h"], cost["random"]["most_h"]) == pytest.approx((0.5, 2.0))
+    assert cost["all"] == pytest.approx({"runs": 11, "core_hours": 11.5})
+    assert cost["static"]["env_steps"] == 4000
+    assert "| Random | 4 | 5.0 | 1.25 (0.50-2.00) | 16,000 |" in (
+        tmp_path / "out" / "cost.md").read_text()
 
 
 def test_unfinished_runs_are_left_out_of_table_and_figures(tmp_path, capsys):
@@ -403,11 +416,11 @@ def test_every_protocol_with_stored_outcomes_gets_its_table(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["--experiment", "exp", "--runs-dir", str(tmp_path), "--output-dir", str(out)]) == 0
     assert ("also wrote table-validation-pool.md, table-best-response.md, "
-            "table-best-response-zero-sum.md") in capsys.readouterr().out
+            "table-best-response-zero-sum.md, cost.md") in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        f"{stem}.{ext}" for stem in ("table", "table-validation-pool", "table-best-response",
-                                     "table-best-response-zero-sum")
-        for ext in ("md", "tex", "json"))
+        [f"{stem}.{ext}" for stem in ("table", "table-validation-pool", "table-best-response",
+                                      "table-best-response-zero-sum")
+         for ext in ("md", "tex", "json")] + ["cost.md", "cost.json"])
     assert "| Hi-QARL (ours) | 1 | 0.10 +- 0.00 |" in (
         out / "table-best-response-zero-sum.md").read_text()
     pool = json.loads((out / "table-validation-pool.json").read_text())
@@ -428,7 +441,8 @@ def test_every_protocol_with_stored_outcomes_gets_its_table(tmp_path, capsys):
     assert main(["--experiment", "exp", "--runs-dir", str(tmp_path), "--output-dir",
                  str(tmp_path / "only")]) == 0
     assert sorted(p.name for p in (tmp_path / "only").iterdir()) == [
-        "table-validation-pool.json", "table-validation-pool.md", "table-validation-pool.tex"]
+        "cost.json", "cost.md", "table-validation-pool.json", "table-validation-pool.md",
+        "table-validation-pool.tex"]
     for run in group.glob("*/seed-*"):
         (run / "validation_pool.json").unlink()
     capsys.readouterr()

@@ -35,6 +35,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
                        "setting, side by side on one protocol"),
     "adversary-curves": ("launchers.plot_adversary_curves", "the learning curves of the "
                          "benchmark adversaries and best responders"),
+    "speed-study": ("launchers.speed_study", "the scripted walkers at each obstacle speed, "
+                    "and the speed study's rule"),
     "compare": ("launchers.compare_learners", "two experiments' learning, seed by seed"),
     "ship-protagonist": ("launchers.ship_protagonist", "ship the protagonist of an "
                          "experiment's median seed (the one the quickstart plays)"),

@@ -306,6 +306,12 @@ def test_the_shipped_protagonist_is_the_median_seeds(tmp_path):
     (tmp_path / "exp" / "hiqarl" / "seed-2" / "benchmark.json").unlink()
     with pytest.raises(StoredRunsError, match="seed-2 has no benchmark.json"):
         median_run(tmp_path / "exp", "hiqarl")
+    from launchers import ship_protagonist
+    out = tmp_path / "shipped"
+    for argv in (["--method", "ppo"], ["--protocol", "nope"], []):  # the last: seed-2 unplayed
+        assert ship_protagonist.main(["--runs-dir", str(tmp_path), "--experiment", "exp",
+                                      "--output", str(out), *argv]) == 2
+    assert not out.exists()
 
 
 def test_quickstart_trains_evaluates_and_draws_then_skips_on_rerun(tmp_path, capsys):

@@ -40,7 +40,7 @@ from foundation.paths import (
     shown_path,
 )
 from hiqarl.methods import METHODS
-from hiqarl.stored_runs import CALIBRATION_DIR, comparable_settings, read_benchmark
+from hiqarl.stored_runs import CALIBRATION_DIR, evaluated_with
 from hiqarl.two_agent_core import TwoAgentCore
 
 BENCHMARK_ADVERSARY = repo_path(PRETRAINED_DIR / "benchmark_adversary")
@@ -350,8 +350,7 @@ def evaluate_calibration(group: Path, cfg: BenchmarkConfig, adversary_path: Path
                 "locomotion_policy": shown_path(locomotion_path)}
     for name, policy in CALIBRATION.items():
         folder = group / CALIBRATION_DIR / name
-        if (folder / file).exists() and not force and comparable_settings(
-                (read_benchmark(folder, file) or {}).get("settings"), BenchmarkConfig) == settings:
+        if not force and evaluated_with(folder, file, settings, BenchmarkConfig):
             yield f"{folder}: already evaluated"
             continue
         env = Go1Navigation(cfg.env, n_envs=1, seed=cfg.seed)
@@ -381,8 +380,7 @@ def evaluate_experiment(group: Path, methods: list[str], cfg: BenchmarkConfig,
             out = run / file
             if not (run / "done.json").exists():
                 yield f"{run}: not finished, skipped"
-            elif out.exists() and not force and comparable_settings(
-                    (read_benchmark(run, file) or {}).get("settings"), BenchmarkConfig) == settings:
+            elif not force and evaluated_with(run, file, settings, BenchmarkConfig):
                 yield f"{run}: already evaluated"
             else:
                 if cfg.trained_adversary:  # every run checked before any is played

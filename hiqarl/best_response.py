@@ -24,7 +24,6 @@ plus the bonus on the failing step (the record's ``moving_rewards``).
 from __future__ import annotations
 
 import dataclasses
-import json
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -46,7 +45,7 @@ from foundation.paths import repo_path, shown_path
 from hiqarl.benchmark import (CALIBRATION, PROTOCOLS, BenchmarkConfig, as_played_by,
                               benchmark_settings, check_same_game, evaluate_protagonist,
                               group_game, load_adversary, success_rate)
-from hiqarl.stored_runs import CALIBRATION_DIR, comparable_settings
+from hiqarl.stored_runs import CALIBRATION_DIR, evaluated_with
 from hiqarl.benchmark_adversary import plateau_episode, train_adversary_against, training_env
 from hiqarl.two_agent_core import TwoAgentCore
 
@@ -274,9 +273,8 @@ def evaluate_best_responses(group: Path, methods: list[str], cfg: BestResponseCo
         stored = folder / file
         if not source.startswith(CALIBRATION_DIR) and not (folder / "done.json").exists():
             yield f"{folder}: not finished, skipped"
-        elif stored.exists() and not force and comparable_settings(
-                json.loads(stored.read_text()).get("settings"), BenchmarkConfig,
-                NESTED_SETTINGS) == settings:
+        elif not force and evaluated_with(folder, file, settings, BenchmarkConfig,
+                                          NESTED_SETTINGS):
             yield f"{folder}: best response already evaluated"
         else:
             folder.mkdir(parents=True, exist_ok=True)

@@ -22,7 +22,7 @@ from foundation.atomic_io import atomic_write_folder
 from foundation.errors import StoredRunsError
 from foundation.paths import PRETRAINED_DIR, shown_path
 from hiqarl.benchmark import BenchmarkConfig, benchmark_settings, evaluate_run
-from hiqarl.stored_runs import comparable_settings, read_benchmark
+from hiqarl.stored_runs import comparable_settings, evaluated_with, read_benchmark, seed_of
 
 SHIPPED_PROTAGONIST = PRETRAINED_DIR / "hiqarl_protagonist"
 """The shipped Hi-QARL protagonist's folder."""
@@ -31,10 +31,6 @@ PROTAGONIST_FILE = "protagonist.msh"
 COPIED = (PROTAGONIST_FILE, "config.json", "run_info.json")
 """What a shipped folder holds of its run: the kept protagonist, the resolved config (the
 observation settings it is played with) and the run's commit and versions."""
-
-
-def seed_of(run: Path) -> int:
-    return int(run.name.removeprefix("seed-"))
 
 
 def median_run(group: Path, method: str, file: str = "benchmark.json"
@@ -118,8 +114,6 @@ def evaluate_shipped(folder: Path, cfg: BenchmarkConfig, adversary: Path, out_di
     already played with these settings: read back."""
     shipped_record(folder)
     settings = benchmark_settings(cfg, adversary)
-    stored = read_benchmark(out_dir, file)
-    if stored is None or comparable_settings(stored.get("settings"), BenchmarkConfig) != settings:
+    if not evaluated_with(out_dir, file, settings, BenchmarkConfig):
         evaluate_run(Path(folder), "hiqarl", cfg, adversary, settings, file, out_dir)
-        stored = read_benchmark(out_dir, file)
-    return stored
+    return read_benchmark(out_dir, file)

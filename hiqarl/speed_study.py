@@ -19,6 +19,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from environments.navigation_config import NavigationEnvConfig
 from foundation.errors import StoredRunsError
 from hiqarl.benchmark import PROTOCOLS
 from hiqarl.stored_runs import CALIBRATION_DIR, CALIBRATION_LABELS
@@ -30,8 +31,8 @@ SWERVER_FLOOR = 0.2
 """The rule's least swerver success against the adversary trained at the speed."""
 FALLBACK_SPEED = 0.35
 """The rule's speed where no speed above the default passes the floor."""
-DEFAULT_SPEED = 0.3
-"""The task's default speed (environments/navigation_config.py), which the rule looks above."""
+DEFAULT_SPEED = NavigationEnvConfig().obstacle_speed
+"""The task's default speed (:class:`NavigationEnvConfig`), which the rule looks above."""
 
 
 def walker_outcomes(group: Path) -> list[dict[str, Any]]:

@@ -23,6 +23,11 @@ them."""
 LABELS = {"static": "Static", "random": "Random", "rarl": "RARL", "hiqarl": "Hi-QARL (ours)"}
 
 
+def seed_of(run: Path) -> int:
+    """The seed of a run folder ``seed-<n>``."""
+    return int(Path(run).name.removeprefix("seed-"))
+
+
 def run_folders(group: Path) -> dict[str, list[Path]]:
     """Finished run folders (those with ``done.json``) per method, sorted by seed, of one
     experiment; unfinished ones (still training, or stopped) are named in one line on stderr and
@@ -43,7 +48,7 @@ def finished_runs(group: Path) -> tuple[dict[str, list[Path]], str]:
             if reads_package_data() else ""))
     out, unfinished = {}, []
     for m in METHOD_ORDER:
-        runs = sorted((group / m).glob("seed-*"), key=lambda p: int(p.name.split("-")[1]))
+        runs = sorted((group / m).glob("seed-*"), key=seed_of)
         finished = [run for run in runs if (run / "done.json").is_file()]
         unfinished += [run for run in runs if run not in finished]
         if finished:
@@ -121,6 +126,16 @@ def calibration_results(group: Path, runs: dict[str, list[Path]] | None = None,
             continue
         out[name] = result
     return out
+
+
+def evaluated_with(folder: Path, file: str, settings: dict[str, Any], config: type,
+                   nested: dict[str, type] | None = None) -> bool:
+    """Whether ``folder/file`` holds outcomes played with ``settings``, the stored ones
+    completed as :func:`comparable_settings` of ``config`` (and ``nested``): an evaluation
+    already made is not made again."""
+    stored = read_benchmark(Path(folder), file)
+    return stored is not None and comparable_settings(
+        stored.get("settings"), config, nested) == settings
 
 
 def read_log(run: Path) -> list[dict[str, float]]:

@@ -20,6 +20,7 @@ from hiqarl.benchmark import PROTOCOLS
 from hiqarl.command_arguments import experiment_parser, reports_refusals
 from hiqarl.methods import METHODS
 from hiqarl.shipped_protagonist import SHIPPED_PROTAGONIST, median_run, ship_run
+from hiqarl.stored_runs import seed_of
 
 
 @reports_refusals
@@ -40,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     ship_run(run, args.output, rates, file,
              shlex.join(["python", "launchers/ship_protagonist.py", *argv]))
-    print(f"{args.output}: {run} (success {rates[int(run.name[5:])]:.2f} in {file}; the median "
+    print(f"{args.output}: {run} (success {rates[seed_of(run)]:.2f} in {file}; the median "
           f"of {len(rates)} seeds)")
     return 0
 

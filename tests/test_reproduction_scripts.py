@@ -213,6 +213,23 @@ def test_unfinished_runs_are_left_out_of_table_and_figures(tmp_path, capsys):
     assert [r.name for r in run_folders(group)["hiqarl"]] == ["seed-0"]
 
 
+def test_runs_sort_by_seed_number_and_an_evaluation_is_kept_only_for_its_settings(tmp_path):
+    from foundation.config import to_dict
+    from hiqarl.benchmark import BenchmarkConfig
+    from hiqarl.stored_runs import evaluated_with, run_folders, seed_of
+    group = make_results(tmp_path, {"static": [0.5] * 11})
+    assert seed_of(group / "static" / "seed-10") == 10
+    assert [r.name for r in run_folders(group)["static"]][-3:] == ["seed-8", "seed-9", "seed-10"]
+    folder, settings = tmp_path / "played", to_dict(BenchmarkConfig())
+    assert not evaluated_with(folder, "benchmark.json", settings, BenchmarkConfig)  # none stored
+    folder.mkdir()
+    (folder / "benchmark.json").write_text(json.dumps({"settings": settings}))
+    assert evaluated_with(folder, "benchmark.json", settings, BenchmarkConfig)
+    other = {**settings, "episodes": settings["episodes"] + 1}
+    assert not evaluated_with(folder, "benchmark.json", other, BenchmarkConfig)
+    assert not evaluated_with(folder, "validation.json", settings, BenchmarkConfig)
+
+
 def test_table_refuses_runs_of_different_configs(tmp_path, capsys):
     group = make_results(tmp_path, {"hiqarl": [0.2, 0.4]})
     (group / "hiqarl" / "seed-1" / "config.json").write_text(

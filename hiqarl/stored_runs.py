@@ -138,10 +138,12 @@ def evaluated_with(folder: Path, file: str, settings: dict[str, Any], config: ty
         stored.get("settings"), config, nested) == settings
 
 
-def read_log(run: Path) -> list[dict[str, float]]:
+def read_log(run: Path, text: tuple[str, ...] = ()) -> list[dict[str, Any]]:
+    """A run's ``log.csv``, one dict per iteration: numbers (NaN where a cell is empty), and
+    the columns named in ``text`` as they are written (e.g. ``spdl_status``)."""
     with open(run / "log.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
-    return [{k: _number(v) for k, v in r.items()} for r in rows]
+    return [{k: v if k in text else _number(v) for k, v in r.items()} for r in rows]
 
 
 def read_benchmark(run: Path, file: str = "benchmark.json") -> dict[str, Any] | None:

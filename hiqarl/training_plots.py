@@ -9,7 +9,8 @@ each against training iterations: the mean over seeds and its 95 % t-interval ac
 and, where the runs were evaluated, 4. the success rate per method and protocol (the fixed
 benchmark against each benchmark adversary, the best response): the mean over seeds with its
 95 % t-interval and each seed as a dot, the calibration protagonists with their Wilson intervals
-(``success_by_protocol``).
+(``success_by_protocol``); beside them, the paper's claims about the first three as numbers
+over seeds (``training_claims.md``, ``.json``: :mod:`hiqarl.training_claims`).
 Reads stored results only (each run's ``log.csv``, ``benchmark.json``, ``benchmark_pool.json``,
 ``best_response.json``).
 """
@@ -21,13 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
-from foundation.atomic_io import atomic_save_figure
+from foundation.atomic_io import atomic_save_figure, atomic_write_json, atomic_write_text
 from foundation.errors import StoredRunsError
 from hiqarl.benchmark import BenchmarkConfig
 from hiqarl.best_response import LABELS as BEST_RESPONSE_LABELS, NESTED_SETTINGS, RESULT_FILES
 from hiqarl.stored_runs import (CALIBRATION_LABELS, LABELS, calibration_results,
                                 finished_runs, read_log, run_folders)
 from hiqarl.success_statistics import t_interval, wilson_interval
+from hiqarl.training_claims import LEARNING, claims, markdown
 
 FIGURES = {
     "success_rate": ("online_success_rate", "online success rate", ("rarl", "hiqarl"), False),
@@ -163,4 +165,17 @@ def write_figures(group: Path, out_dir: Path) -> list[Path]:
         raise StoredRunsError(f"{err}" + (f"; {left_out}" if left_out else "")) from None
     if left_out:
         print(left_out, file=sys.stderr)
-    return written + protocol_figure(group, out_dir, folders)
+    return written + protocol_figure(group, out_dir, folders) + write_claims(group, out_dir,
+                                                                             folders)
+
+
+def write_claims(group: Path, out_dir: Path, folders: dict[str, list[Path]]) -> list[Path]:
+    """The paper's training claims as numbers over seeds (:mod:`hiqarl.training_claims`),
+    beside the figures: ``training_claims.md`` and ``.json``; none without RARL or Hi-QARL."""
+    if not any(m in folders for m in LEARNING):
+        return []
+    numbers = claims(group, folders)
+    paths = [Path(out_dir) / "training_claims.json", Path(out_dir) / "training_claims.md"]
+    atomic_write_json(paths[0], numbers)
+    atomic_write_text(paths[1], markdown(numbers))
+    return paths

@@ -7,6 +7,7 @@ Per arm and method: the stored evaluation (``validation.json`` or ``benchmark.js
 mean over seeds with the 95 % t-interval and the stratified bootstrap interval (the
 robustness table's, ``ci95``), each seed's
 success with its Wilson interval, the online training success over the last 10 iterations,
+when Hi-QARL's curriculum reached its target (:func:`hiqarl.training_claims.curriculum`),
 what the first collisions hit, and each arm against the first (Welch's t test, the exact
 permutation test over seeds). The first arm's calibration protagonists (the scripted walkers)
 are rows with Wilson intervals. Reads stored results only.
@@ -25,6 +26,7 @@ from hiqarl.adversarial_training import AdversarialTrainConfig
 from hiqarl.benchmark_summary import COLLISIONS, SWITCH_WINDOW_S, ci_text, summarise
 from hiqarl.stored_runs import CALIBRATION_LABELS, LABELS, METHOD_ORDER, read_log, run_folders
 from hiqarl.success_statistics import permutation_test, welch_test
+from hiqarl.training_claims import TARGET_KL, curriculum
 
 LAST_ITERATIONS = 10
 """Training success is the mean online success rate of each run's last iterations."""
@@ -83,6 +85,10 @@ def ablation(groups: list[Path], file: str) -> dict[str, Any]:
             row.pop("hiqarl_vs_this", None)
             row["training_success_per_seed"] = training_success(folders[method])
             row["training_success"] = float(np.mean(row["training_success_per_seed"]))
+            if method == "hiqarl":  # when the curriculum reached its target (xi sets the pace)
+                row["curriculum_at_target_per_seed"] = [
+                    curriculum(read_log(run, text=("spdl_status",)))["at_target"]
+                    for run in folders[method]]
             first = arms[0]["methods"].get(method) if arms else None
             if first is not None and min(len(first["per_seed"]), len(row["per_seed"])) >= 2:
                 row["vs_first_arm"] = {"welch": welch_test(row["per_seed"], first["per_seed"]),
@@ -129,6 +135,14 @@ def markdown(table: dict[str, Any]) -> str:
     for name, c in calibration.items():
         lines.append(f"| calibration | - | {CALIBRATION_LABELS[name]} | 1 x {c['episodes']} | - | "
                      f"{c['success_rate']:.2f} | - | - | {ci_text(c['wilson_ci95'])} | - |")
+    reached = [(arm["experiment"], arm["methods"]["hiqarl"]["curriculum_at_target_per_seed"])
+               for arm in arms if "hiqarl" in arm["methods"]]
+    if reached:
+        lines += ["", f"Hi-QARL's curriculum: the first iteration within {TARGET_KL:g} nat of the "
+                  "target Gamma, per seed (- where never reached)", "",
+                  "| arm | at target (per seed) |", "|---|---|"]
+        lines += [f"| `{name}` | {', '.join('-' if v is None else str(v) for v in values)} |"
+                  for name, values in reached]
     lines += ["", "How the episodes ended, pooled over seeds (fractions of episodes; the nearest "
               f"box is the one the protagonist observes, a change counts within "
               f"{SWITCH_WINDOW_S:g} s before an obstacle collision)", "",

@@ -203,6 +203,33 @@ def test_ablation_table_by_hand(tmp_path):
     assert "| `arm-room` | Static | 0.00 / 0.30 / 0.00 | 1.00 (6) | 0.50 | 0.00 | 0.00 |" in md
 
 
+def test_ablation_table_says_when_each_hiqarl_curriculum_reached_its_target(tmp_path):
+    def arm(name, xi, reached):  # seed n's KL to the target falls below 1 nat at reached[n]
+        write_arm(tmp_path, name, "world", [0.2, 0.4], 0.5)
+        for seed, at in enumerate(reached):
+            static = tmp_path / name / "static" / f"seed-{seed}"
+            run = tmp_path / name / "hiqarl" / f"seed-{seed}"
+            run.parent.mkdir(parents=True, exist_ok=True)
+            static.rename(run)
+            config = json.loads((run / "config.json").read_text())
+            (run / "config.json").write_text(json.dumps({**config, "method": "hiqarl",
+                                                         "spdl": {"xi": xi}}))
+            rows = ["iteration,success_rate,temperature_mean,spdl_mean,spdl_status,"
+                    "spdl_kl_to_target,spdl_performance_active,spdl_trust_active"]
+            rows += [f"{i},0.5,0.1,{1.0 if i < 3 else 0.5},{'solved' if i % 3 == 0 else ''},"
+                     f"{0.5 if at is not None and i >= at else 900},0,1" for i in range(1, 13)]
+            (run / "log.csv").write_text("\n".join(rows) + "\n")
+    arm("xi-default", 237.1, [7, 9])
+    arm("xi-150", 150.0, [4, None])
+    assert make_ablation_table.main(["--experiments", "xi-default", "xi-150", "--runs-dir",
+                                     str(tmp_path), "--output-dir", str(tmp_path / "out")]) == 0
+    table = json.loads((tmp_path / "out" / "ablation-validation.json").read_text())
+    assert [a["methods"]["hiqarl"]["curriculum_at_target_per_seed"] for a in table["arms"]] == [
+        [7, 9], [4, None]]
+    md = (tmp_path / "out" / "ablation-validation.md").read_text()
+    assert "| `xi-default` | 7, 9 |" in md and "| `xi-150` | 4, - |" in md
+
+
 def test_ablation_table_refuses_bad_input(tmp_path, capsys):
     main = make_ablation_table.main
     write_arm(tmp_path, "arm-world", "world", [0.2, 0.4], 0.9)

@@ -11,7 +11,11 @@ speed of a row is the one its outcomes were played at (their stored settings).
 (docs/reproduction.md, "Obstacle speed"): the highest speed at which the swerver still
 succeeds in at least :data:`SWERVER_FLOOR` of the episodes against the adversary trained at
 that speed; :data:`FALLBACK_SPEED` when none above the default does. Nothing here plays an
-episode or looks at a method's score.
+episode, and the rule looks at no method's score.
+
+:func:`method_rows` then reports what the rule was for: the methods' stored outcomes on the same
+two protocols at each speed whose experiment holds evaluated runs (mean over seeds with its
+95 % t-interval), and their ordering by mean.
 """
 from __future__ import annotations
 
@@ -22,8 +26,10 @@ from typing import Any
 from environments.navigation_config import NavigationEnvConfig
 from foundation.errors import StoredRunsError
 from hiqarl.benchmark import PROTOCOLS
-from hiqarl.stored_runs import CALIBRATION_DIR, CALIBRATION_LABELS
-from hiqarl.success_statistics import wilson_interval
+from hiqarl.benchmark_summary import summarise
+from hiqarl.stored_runs import (CALIBRATION_DIR, CALIBRATION_LABELS, LABELS, METHOD_ORDER,
+                                read_benchmark, run_folders)
+from hiqarl.success_statistics import t_interval, wilson_interval
 
 OPPONENTS = {"benchmark": "trained adversary", "benchmark-greedy": "greedy blocker"}
 """The protocols a speed is measured with, and how the table names their box."""
@@ -101,4 +107,52 @@ def study_markdown(rows: list[dict[str, Any]]) -> str:
     lines += ["", f"The rule (highest speed above {DEFAULT_SPEED:g} m/s with the swerver at "
               f"{SWERVER_FLOOR:g} or more against the adversary trained at it, else "
               f"{FALLBACK_SPEED:g}) gives {chosen_speed(rows):g} m/s."]
+    return "\n".join(lines) + "\n"
+
+
+def method_rows(groups: list[Path]) -> list[dict[str, Any]]:
+    """Per experiment of ``groups`` holding runs evaluated on a protocol of :data:`OPPONENTS`:
+    one row per method with its speed (the stored settings'), opponent, seeds, per-seed rates,
+    mean and 95 % t-interval (:func:`hiqarl.benchmark_summary.summarise`, which refuses runs
+    evaluated under different settings)."""
+    rows = []
+    for group in groups:
+        folders = run_folders(Path(group))
+        for protocol, opponent in OPPONENTS.items():
+            file = PROTOCOLS[protocol].file
+            stored = [b for runs in folders.values() for run in runs
+                      if (b := read_benchmark(run, file)) is not None]
+            if not stored:
+                continue
+            speed = float(stored[0]["settings"]["env"]["obstacle_speed"])
+            summary = summarise(Path(group), file)
+            for method in METHOD_ORDER:
+                if method in summary:
+                    rates = summary[method]["per_seed"]
+                    rows.append({"experiment": Path(group).name, "speed": speed,
+                                 "opponent": opponent, "method": method, "seeds": len(rates),
+                                 "per_seed": rates, "mean": float(sum(rates) / len(rates)),
+                                 "t_ci95": t_interval(rates)})
+    return sorted(rows, key=lambda r: (r["speed"], r["opponent"]))
+
+
+def methods_markdown(rows: list[dict[str, Any]]) -> str:
+    """The methods at each speed and opponent, and their ordering by mean success."""
+    lines = ["The methods at each speed: success on the fixed benchmark's episodes, mean over "
+             "seeds [95 % t-interval] (seeds), and their ordering by mean.", "",
+             "| speed (m/s) | opponent | " + " | ".join(LABELS[m] for m in METHOD_ORDER)
+             + " | ordering | experiment |", "|---" * (len(METHOD_ORDER) + 4) + "|"]
+    groups: dict[tuple, dict[str, dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["speed"], r["opponent"], r["experiment"]), {})[r["method"]] = r
+    for (speed, opponent, experiment), by_method in groups.items():
+        cells = []
+        for m in METHOD_ORDER:
+            r = by_method.get(m)
+            ci = r and r["t_ci95"]
+            cells.append("-" if r is None else f"{r['mean']:.2f}" + (
+                f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci else "") + f" ({r['seeds']})")
+        order = " > ".join(LABELS[m] for m in sorted(by_method, key=lambda m: -by_method[m]["mean"]))
+        lines.append(f"| {speed:g} | {opponent} | " + " | ".join(cells)
+                     + f" | {order} | `{experiment}` |")
     return "\n".join(lines) + "\n"

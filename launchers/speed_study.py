@@ -8,7 +8,8 @@ adversary trained at the speed) and ``benchmark_greedy.json`` (against the greed
 made by ``hiqarl evaluate --experiment E --only-calibration --adversary DIR`` and
 ``--protocol benchmark-greedy --only-calibration --obstacle-speed V``; writes
 ``speed_study.md`` and ``.json`` into ``--output-dir`` (default ``<runs-dir>/speed-study``)
-and prints the table (:mod:`hiqarl.speed_study`).
+and prints the table (:mod:`hiqarl.speed_study`). Where an experiment holds runs evaluated on
+those protocols, a second table gives the methods' success at its speed and their ordering.
 """
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ from pathlib import Path
 from foundation.atomic_io import atomic_write_json, atomic_write_text
 from foundation.paths import RUNS_DIR
 from hiqarl.command_arguments import CommandParser, reports_refusals
-from hiqarl.speed_study import chosen_speed, study_markdown, study_rows
+from hiqarl.speed_study import (chosen_speed, method_rows, methods_markdown, study_markdown,
+                                study_rows)
 
 
 @reports_refusals
@@ -30,9 +32,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rows = study_rows([args.runs_dir / e for e in args.experiments])
     out = args.output_dir or args.runs_dir / "speed-study"
-    text = study_markdown(rows)
+    methods = method_rows([args.runs_dir / e for e in args.experiments])
+    text = study_markdown(rows) + ("\n" + methods_markdown(methods) if methods else "")
     atomic_write_text(out / "speed_study.md", text)
-    atomic_write_json(out / "speed_study.json", {"rows": rows, "chosen_speed": chosen_speed(rows)})
+    atomic_write_json(out / "speed_study.json", {"rows": rows, "chosen_speed": chosen_speed(rows),
+                                                 "methods": methods})
     print(text, end="")
     return 0
 

@@ -13,8 +13,9 @@ def store(root, experiment, speed, file, swerver, straight, n=20):
         folder = root / experiment / "calibration" / walker
         folder.mkdir(parents=True, exist_ok=True)
         (folder / file).write_text(json.dumps({
-            "settings": {"env": {"obstacle_speed": speed}},
-            "episodes": [{"success": i < wins} for i in range(n)]}))
+            "settings": {"env": {"obstacle_speed": speed}}, "success_rate": wins / n,
+            "episodes": [{"success": i < wins, "reached": i < wins, "collided": i >= wins,
+                          "fell": False, "timeout": False, "length": 100} for i in range(n)]}))
 
 
 def test_the_rule_takes_the_highest_speed_the_swerver_passes(tmp_path, capsys):
@@ -56,3 +57,38 @@ def test_no_passing_speed_falls_back_and_bad_folders_are_one_line(tmp_path, caps
         assert speed_study.main(["--runs-dir", str(tmp_path), "--experiments", *names]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and err.startswith("error:")
+
+
+def store_runs(root, experiment, speed, rates):
+    """Finished runs evaluated on the benchmark at ``speed``: method -> per-seed successes of 10."""
+    for method, per_seed in rates.items():
+        for seed, wins in enumerate(per_seed):
+            run = root / experiment / method / f"seed-{seed}"
+            run.mkdir(parents=True)
+            (run / "done.json").write_text("{}")
+            (run / "benchmark.json").write_text(json.dumps({
+                "settings": {"env": {"obstacle_speed": speed}}, "success_rate": wins / 10,
+                "episodes": [{"success": i < wins, "reached": i < wins, "collided": i >= wins,
+                              "fell": False, "timeout": False, "length": 100}
+                             for i in range(10)]}))
+
+
+def test_the_methods_at_each_speed_and_their_ordering(tmp_path, capsys):
+    """At 0.3 m/s Static 9/10 and 7/10 (mean 0.8, t-interval 0.8 +- 12.706 x 0.1 = [-0.47,
+    2.07]), Hi-QARL 5/10 and 3/10 (0.4): Static > Hi-QARL; at 0.6 m/s Hi-QARL 0.2 and 0.4
+    (0.3) above Static 0.0 and 0.2 (0.1)."""
+    store(tmp_path, "paper", 0.3, "benchmark.json", 13, 0)
+    store(tmp_path, "speed-0.6", 0.6, "benchmark.json", 2, 0)
+    store_runs(tmp_path, "paper", 0.3, {"static": [9, 7], "hiqarl": [5, 3]})
+    store_runs(tmp_path, "speed-0.6", 0.6, {"static": [0, 2], "hiqarl": [2, 4]})
+    assert speed_study.main(["--runs-dir", str(tmp_path), "--experiments", "paper",
+                             "speed-0.6"]) == 0
+    out = capsys.readouterr().out
+    assert ("| 0.3 | trained adversary | 0.80 [-0.47, 2.07] (2) | - | - | 0.40 [-0.87, 1.67] "
+            "(2) | Static > Hi-QARL (ours) | `paper` |") in out
+    assert "| 0.6 | trained adversary | 0.10 [-1.17, 1.37] (2) | - | - | 0.30" in out
+    assert "Hi-QARL (ours) > Static | `speed-0.6` |" in out
+    stored = json.loads((tmp_path / "speed-study" / "speed_study.json").read_text())
+    assert [(r["speed"], r["method"], r["mean"]) for r in stored["methods"]] == [
+        (0.3, "static", pytest.approx(0.8)), (0.3, "hiqarl", pytest.approx(0.4)),
+        (0.6, "static", pytest.approx(0.1)), (0.6, "hiqarl", pytest.approx(0.3))]

@@ -17,7 +17,7 @@ from hiqarl.command_arguments import experiment_arguments
 from hiqarl.robustness_table import markdown, stored_tables, write_tables
 from hiqarl.stored_runs import finished_runs
 from hiqarl.success_statistics import StatsExtraMissing
-from hiqarl.training_cost import cost_markdown, training_costs
+from hiqarl.training_cost import cost_markdown, slurm_command, training_costs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,9 +28,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     written = write_tables(tables, experiment, out)
-    costs = training_costs(group, finished_runs(group)[0])
-    atomic_write_text(out / "cost.md", cost_markdown(costs, experiment))
-    atomic_write_json(out / "cost.json", costs)
+    folders = finished_runs(group)[0]
+    costs = training_costs(group, folders)
+    command = slurm_command(group, folders, costs)
+    atomic_write_text(out / "cost.md", cost_markdown(costs, experiment, command))
+    atomic_write_json(out / "cost.json", {**costs, "slurm_command": command})
     written.append(out / "cost.md")
     first = next(iter(tables))  # the paper's protocol where it was played
     print(markdown(tables[first], experiment, first))

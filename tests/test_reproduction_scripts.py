@@ -200,6 +200,27 @@ def test_table_numbers_by_hand(tmp_path):
         tmp_path / "out" / "cost.md").read_text()
 
 
+def test_the_cost_table_gives_the_slurm_array_that_reruns_its_runs(tmp_path):
+    group = make_results(tmp_path, {"hiqarl": [0.2, 0.4], "static": [0.1, 0.3, 0.5]})
+    for run in group.glob("*/seed-*"):
+        method, seed = run.parent.name, run.name.removeprefix("seed-")
+        (run / "run_info.json").write_text(json.dumps({"command": [
+            "python", "launchers/train.py", "--method", method, "--seed", seed, "--config",
+            "paper", "--experiment", "exp", "--quiet", "spdl.xi=150"]}))
+    args = ["--experiment", "exp", "--runs-dir", str(tmp_path), "--output-dir", str(tmp_path / "o")]
+    assert make_table.main(args) == 0
+    # the longest run: seed 2, 3 x 1,800 s = 1.5 h; x 1.5 = 135 min, rounded up to 140
+    expected = ("hiqarl sweep --backend slurm --config paper --experiment exp --methods static "
+                "hiqarl --seeds 0 1 2 --partition PARTITION --time 140 --cpus 1 --mem 8G "
+                "spdl.xi=150")
+    assert json.loads((tmp_path / "o" / "cost.json").read_text())["slurm_command"] == expected
+    assert f"    {expected}" in (tmp_path / "o" / "cost.md").read_text()
+    info = group / "static" / "seed-1" / "run_info.json"  # one run trained with other overrides
+    info.write_text(info.read_text().replace("spdl.xi=150", "spdl.xi=100"))
+    assert make_table.main(args) == 0
+    assert json.loads((tmp_path / "o" / "cost.json").read_text())["slurm_command"] is None
+
+
 def test_unfinished_runs_are_left_out_of_table_and_figures(tmp_path, capsys):
     group = make_results(tmp_path, {"hiqarl": [0.2, 0.4], "rarl": [0.1]})
     (group / "hiqarl" / "seed-1" / "done.json").unlink()  # still training

@@ -40,6 +40,7 @@ from foundation.paths import (
     shown_path,
 )
 from hiqarl.methods import METHODS
+from hiqarl.spdl import SPDLConfig
 from hiqarl.stored_runs import CALIBRATION_DIR, evaluated_with
 from hiqarl.two_agent_core import TwoAgentCore
 
@@ -69,9 +70,11 @@ class BenchmarkConfig:
     """Protagonists act with their SAC mean action."""
     env: NavigationEnvConfig = BENCHMARK_ENV
     """The benchmark maze, strict success."""
-    STORED_WITHOUT: ClassVar[dict[str, bool]] = {"still_obstacle": False,
-                                                 "greedy_blocker": False}
-    """Evaluations stored before the fields existed played against a trained adversary."""
+    STORED_WITHOUT: ClassVar[dict[str, Any]] = {"still_obstacle": False,
+                                                "greedy_blocker": False,
+                                                "protagonist_temperature": None}
+    """Evaluations stored before the fields existed played against a trained adversary, the
+    protagonist reading the adversary's temperature."""
 
     still_obstacle: bool = False
     """No adversary: the moving box stays where each episode places it (at random in its
@@ -80,6 +83,10 @@ class BenchmarkConfig:
     """No trained adversary: the box is the greedy blocker (:mod:`agents.greedy_blocker`),
     each decision the exact maximiser of Table 5's next reward. Deterministic, needs no
     training, and plays at any obstacle speed."""
+    protagonist_temperature: float | None = None
+    """What a Hi-QARL protagonist reads as the adversary's temperature; None: the adversary's
+    own, :attr:`temperature` (the package's choice: the paper is silent). Set, an ablation of
+    that choice; protagonists that read no temperature are unaffected."""
 
     def validate(self) -> None:
         require(self.episodes >= 1, f"episodes={self.episodes} must be >= 1")
@@ -132,6 +139,8 @@ PROTOCOLS: dict[str, Protocol] = {
     "validation-pool": Protocol("validation_pool.json", _VALIDATION, POOL_ADVERSARY),
     "validation-still": Protocol("validation_still.json",
                                  dataclasses.replace(_VALIDATION, still_obstacle=True)),
+    "validation-read-initial": Protocol("validation_read_initial.json", dataclasses.replace(
+        _VALIDATION, protagonist_temperature=SPDLConfig().init_shape / SPDLConfig().init_rate)),
     "benchmark-greedy": Protocol("benchmark_greedy.json",
                                  dataclasses.replace(BenchmarkConfig(), greedy_blocker=True)),
     "validation-greedy": Protocol("validation_greedy.json",
@@ -145,7 +154,10 @@ PROTOCOLS: dict[str, Protocol] = {
 first, shipped adversary (trained against the straight walker); ``benchmark-pool`` the same
 episodes against the adversary trained against a pool of protagonists (both are reported,
 docs/evaluation.md). The validation draws other episodes of the same room (settings are chosen
-on it); ``validation-still`` plays them with the box never moving. ``benchmark-two-moving`` and
+on it); ``validation-still`` plays them with the box never moving, and
+``validation-read-initial`` with a Hi-QARL protagonist reading the curriculum's initial mean
+temperature (1) where it reads the adversary's (1e-3) in every other protocol: how much that
+choice, on which the paper is silent, weighs. ``benchmark-two-moving`` and
 ``validation-two-moving`` (beyond the paper) put two moving boxes, both moved by the first
 adversary's policy, and two static boxes in the benchmark room (:data:`TWO_MOVING_ENV`)."""
 OBSERVED_ENV_FIELDS = ("position_frame", "observe_walls", "history", "nav_hz",
@@ -243,6 +255,7 @@ def evaluate_protagonist(protagonist: Agent, adversary: Agent | None,
     adversary.deterministic = True
     core = TwoAgentCore(protagonist, adversary, env)
     core.temperature = cfg.temperature
+    core.protagonist_temperature = cfg.protagonist_temperature
     out = []
     for i in range(cfg.episodes):  # one at a time: the same episodes as one call for all
         r = core.run(n_episodes=1, record_trajectory=True)[0]

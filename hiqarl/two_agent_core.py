@@ -75,6 +75,10 @@ class TwoAgentCore(Core):
         self.temperature: float | None = None
         """The adversary's temperature of the coming episodes; when set, it is appended to the
         state both agents see (Hi-QARL) and recorded with each episode."""
+        self.protagonist_temperature: float | None = None
+        """Where set with :attr:`temperature` (an evaluation ablation), the temperature the
+        protagonist reads in its state's temperature slot instead of the adversary's: the
+        adversary still plays, and sees, :attr:`temperature`."""
         self._last = True
 
     def reset(self, initial_states=None) -> None:
@@ -142,7 +146,8 @@ class TwoAgentCore(Core):
     def _two_agent_step(self) -> tuple[dict[str, tuple], NavigationStep]:
         state = self._state
         protagonist, adversary = self.agents["protagonist"], self.agents["adversary"]
-        a_p = np.asarray(protagonist.draw_action(state))
+        seen = self._protagonist_view(state)
+        a_p = np.asarray(protagonist.draw_action(seen))
         a_a = np.asarray(adversary.draw_action(state))
         env_action = np.concatenate([a_p[protagonist.env_action_slot],
                                      np.ravel(a_a)[adversary.env_action_slot]])
@@ -174,11 +179,18 @@ class TwoAgentCore(Core):
                 self._trajectory["moving_y"].append(np.asarray(step.moving_y).tolist())
         self._last = bool(absorbing) or self._episode_steps >= self.mdp.info.horizon
         self._state = next_state
-        return ({"protagonist": (state, a_p, reward, next_state, absorbing, self._last),
+        return ({"protagonist": (seen, a_p, reward, self._protagonist_view(next_state),
+                                 absorbing, self._last),
                  "adversary": (state, a_a, r_adv, next_state, absorbing, self._last)}, step)
 
     def _with_temperature(self, state: np.ndarray) -> np.ndarray:
         return with_temperature(state, self.temperature)
+
+    def _protagonist_view(self, state: np.ndarray) -> np.ndarray:
+        """The state as the protagonist reads it (:attr:`protagonist_temperature`)."""
+        if self.protagonist_temperature is None or self.temperature is None:
+            return state
+        return with_temperature(state[:-1], self.protagonist_temperature)
 
     def _close_episode(self, step: NavigationStep) -> EpisodeRecord:
         fell = bool(step.fell)

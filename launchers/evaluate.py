@@ -19,6 +19,10 @@ are skipped unless --force. The protocols (``--protocol``, :data:`hiqarl.benchma
   pool adversary, into ``validation_pool.json``;
 - ``validation-still``: the validation's episodes with the box never moving (no adversary),
   into ``validation_still.json``;
+- ``validation-read-initial``: the validation's episodes with a Hi-QARL protagonist reading
+  the curriculum's initial mean temperature (1) instead of the adversary's (1e-3), into
+  ``validation_read_initial.json`` (an ablation of what the protagonist reads; other methods
+  read no temperature: ``--methods hiqarl``);
 - ``benchmark-greedy``, ``validation-greedy``: the same episodes against the greedy blocker
   (:mod:`agents.greedy_blocker`: full speed towards the robot's y, Table 5's reward maximised
   one decision ahead; no training, any obstacle speed), into ``benchmark_greedy.json`` and

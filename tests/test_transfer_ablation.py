@@ -151,7 +151,7 @@ def test_validation_protocol_end_to_end(tmp_path, capsys):
     assert capsys.readouterr().err.strip() == (
         "error: unknown protocol 'test'; allowed: "
         "['benchmark', 'benchmark-pool', 'validation', 'validation-pool', 'validation-still', "
-        "'benchmark-greedy', 'validation-greedy', 'benchmark-two-moving', "
+        "'validation-read-initial', 'benchmark-greedy', 'validation-greedy', 'benchmark-two-moving', "
         "'validation-two-moving']")
 
 
@@ -240,7 +240,7 @@ def test_ablation_table_refuses_bad_input(tmp_path, capsys):
     assert capsys.readouterr().err.strip() == (
         "error: unknown protocol 'exam'; allowed: "
         "['benchmark', 'benchmark-pool', 'validation', 'validation-pool', 'validation-still', "
-        "'benchmark-greedy', 'validation-greedy', 'benchmark-two-moving', "
+        "'validation-read-initial', 'benchmark-greedy', 'validation-greedy', 'benchmark-two-moving', "
         "'validation-two-moving']")
     assert main(["--experiments", "nothing", "--runs-dir", str(tmp_path)]) == 2
     assert "is not a results folder of an experiment" in capsys.readouterr().err

@@ -121,6 +121,23 @@ def test_the_temperature_is_appended_to_both_agents_states_and_recorded():
     assert record.temperature == 0.125 and record.reached and record.success
 
 
+def test_the_protagonist_can_read_another_temperature_than_the_adversary_plays():
+    env, protagonist, adversary, core = make(horizon=2)
+    core.temperature, core.protagonist_temperature = 0.001, 1.0
+    core.run(n_episodes=1, learners=("protagonist", "adversary"), n_steps_per_fit=10)
+    assert [list(s) for s in protagonist.seen] == [[0.0, 1.0, 1.0], [1.0, 1.0, 1.0]]
+    assert [list(s) for s in adversary.seen] == [[0.0, 1.0, 0.001], [1.0, 1.0, 0.001]]
+    # each agent's samples hold the states it read
+    [p_tail], [a_tail] = protagonist.stores, adversary.stores
+    assert list(p_tail[0][0]) == [0.0, 1.0, 1.0] and list(p_tail[0][3]) == [1.0, 1.0, 1.0]
+    assert list(a_tail[0][0]) == [0.0, 1.0, 0.001]
+    core.protagonist_temperature = 0.5
+    core.temperature = None  # no temperature appended: nothing to read instead
+    protagonist.seen.clear()
+    core.run(n_episodes=1)
+    assert [list(s) for s in protagonist.seen] == [[0.0, 1.0], [1.0, 1.0]]
+
+
 def test_n_steps_runs_across_episodes_and_resets_between_them():
     env, protagonist, adversary, core = make(horizon=4)
     finished = core.run(n_steps=10, learners=("protagonist",), n_steps_per_fit=3)

@@ -87,8 +87,8 @@ def ablation(groups: list[Path], file: str) -> dict[str, Any]:
             row["training_success"] = float(np.mean(row["training_success_per_seed"]))
             if method == "hiqarl":  # when the curriculum reached its target (xi sets the pace)
                 row["curriculum_at_target_per_seed"] = [
-                    curriculum(read_log(run, text=("spdl_status",)))["at_target"]
-                    for run in folders[method]]
+                    (m or {}).get("at_target") for m in
+                    (curriculum(read_log(run, text=("spdl_status",))) for run in folders[method])]
             first = arms[0]["methods"].get(method) if arms else None
             if first is not None and min(len(first["per_seed"]), len(row["per_seed"])) >= 2:
                 row["vs_first_arm"] = {"welch": welch_test(row["per_seed"], first["per_seed"]),

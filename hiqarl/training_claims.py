@@ -43,6 +43,9 @@ TARGET_KL = 1.0
 target: the package's choice, the paper gives no such point."""
 HELD = "below threshold: no update"
 """The curriculum's status where the protagonist's return was below xi (hiqarl/spdl.py)."""
+CURRICULUM_COLUMNS = {"spdl_mean", "spdl_status", "spdl_kl_to_target", "spdl_performance_active",
+                      "spdl_trust_active", "temperature_mean", "success_rate"}
+"""The log columns :func:`curriculum` reads."""
 LEARNING = ("rarl", "hiqarl")
 """The methods whose adversary learns: the only ones with online success against an adversary
 and an adversary's entropy (the paper's Figs. 2 and 3 compare these two)."""
@@ -52,7 +55,8 @@ def window_means(log: list[dict[str, float]], key: str) -> list[float | None]:
     """The mean of ``key`` over each of :data:`WINDOWS` (None where the log holds none of it)."""
     out = []
     for first, last in WINDOWS:
-        values = [r[key] for r in log if first <= r["iteration"] <= last and math.isfinite(r[key])]
+        values = [r.get(key, math.nan) for r in log if first <= r["iteration"] <= last]
+        values = [v for v in values if math.isfinite(v)]
         out.append(float(np.mean(values)) if values else None)
     return out
 
@@ -61,8 +65,8 @@ def halfway_iteration(log: list[dict[str, float]], key: str = "adversary_entropy
     """The first iteration at which ``key``'s trailing :data:`ENDS`-iteration mean has fallen
     half of the way from the mean of its first :data:`ENDS` iterations to that of its last ones;
     None where it ends no lower than it starts."""
-    values = np.array([r[key] for r in log], dtype=float)
-    if values.size < 2 * ENDS:
+    values = np.array([r.get(key, math.nan) for r in log], dtype=float)
+    if values.size < 2 * ENDS or not np.all(np.isfinite(values)):
         return None
     start, end = values[:ENDS].mean(), values[-ENDS:].mean()
     if end >= start:
@@ -72,8 +76,11 @@ def halfway_iteration(log: list[dict[str, float]], key: str = "adversary_entropy
     return int(log[int(below[0]) + ENDS - 1]["iteration"])
 
 
-def curriculum(log: list[dict[str, float | str]]) -> dict[str, Any]:
-    """One Hi-QARL run's curriculum milestones (the module docstring's list)."""
+def curriculum(log: list[dict[str, float | str]]) -> dict[str, Any] | None:
+    """One Hi-QARL run's curriculum milestones (the module docstring's list); None for a log
+    without the curriculum's columns (runs of earlier code)."""
+    if not log or not CURRICULUM_COLUMNS <= set(log[0]):
+        return None
     updates = [r for r in log if r.get("spdl_status")]
     initial = log[0]["spdl_mean"]
     moved = [r for r in log if r["spdl_mean"] != initial]
@@ -110,7 +117,8 @@ def per_method(runs: list[Path], key: str) -> dict[str, Any]:
     windows = {f"{a}-{b}": [w[i] for w in (window_means(log, key) for log in logs.values())
                             if w[i] is not None]
                for i, (a, b) in enumerate(WINDOWS)}
-    windows["all"] = [float(np.nanmean([r[key] for r in log])) for log in logs.values()]
+    windows["all"] = [float(np.mean(v)) for log in logs.values()
+                      if (v := [x for r in log if math.isfinite(x := r.get(key, math.nan))])]
     return {"seeds": sorted(logs), "per_seed": windows,
             **{name: spread(v) for name, v in windows.items() if v}}
 
@@ -142,7 +150,9 @@ def claims(group: Path, folders: dict[str, list[Path]] | None = None) -> dict[st
                    if v is not None] for m in ("hiqarl", "rarl")]
         out["adversary_entropy"]["halfway_hiqarl_vs_rarl"] = comparison(*halves)
     for run in learning.get("hiqarl", []):
-        out["curriculum"][str(seed_of(run))] = curriculum(read_log(run, text=("spdl_status",)))
+        milestones = curriculum(read_log(run, text=("spdl_status",)))
+        if milestones is not None:
+            out["curriculum"][str(seed_of(run))] = milestones
     return out
 
 

@@ -46,6 +46,8 @@ def test_curriculum_milestones_by_hand():
         "steps_bound_by_performance": 1,  # iteration 6 (3 was held, not a step)
         "steps_bound_by_trust_region": 1,  # iteration 9
         "at_target": 9, "final_mean_temperature": pytest.approx(0.1)}
+    # a log of earlier code, without the curriculum's columns, has no milestones
+    assert curriculum(rows(10, success_rate=lambda i: 0.5, temperature_mean=lambda i: 1.0)) is None
 
 
 def write_run(group: Path, method: str, seed: int, success: float, entropy_drop_at: int):

@@ -59,7 +59,8 @@ def test_the_greedy_protocols_need_no_adversary_folder():
     with pytest.raises(Exception, match="exclude each other"):
         BenchmarkConfig(still_obstacle=True, greedy_blocker=True).validate()
     stored = json.loads(json.dumps(BenchmarkConfig.STORED_WITHOUT))
-    assert stored == {"still_obstacle": False, "greedy_blocker": False}
+    assert stored == {"still_obstacle": False, "greedy_blocker": False,
+                      "protagonist_temperature": None}
 
 
 def test_a_run_is_played_against_the_greedy_blocker_at_its_own_speed(train_tiny, capsys):

@@ -263,7 +263,7 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"
 (a training's own ``torch_threads`` is at most ``--cpus``: :func:`check_node_threads`)."""
 STOPPED_CODES = {128 + sig for sig in STOP_SIGNALS} | {-sig for sig in STOP_SIGNALS}
 """Exit statuses of a training a stop signal ended: after its checkpoint (foundation.stopping),
-or before its training started (killed by the signal: nothing was lost)."""
+or killed by the signal before its training started or after it ended (nothing was lost)."""
 RESEND_S = 2.0
 """Seconds between repeats of SLURM's warning to a training still starting: it ignores the
 signal until its loop can stop on it (the first one would otherwise be lost)."""
@@ -431,8 +431,11 @@ class NodeTask:
                    iteration_end=logged_iterations(self.run_dir))
 
     def _outcome(self) -> tuple[str, str]:
-        """(outcome, error) of the ended training."""
-        if self._code == 0 and (Path(self.run_dir) / "done.json").exists():
+        """(outcome, error) of the ended training. A run whose ``done.json`` is written is
+        finished even when a stop signal ended its process afterwards (a preemption landing
+        while the finished training exits)."""
+        done = (Path(self.run_dir) / "done.json").exists()
+        if done and (self._code == 0 or self._code in STOPPED_CODES):
             return "finished", ""
         if self._code in STOPPED_CODES:
             return ("preempted" if self._requeued_by_slurm() else "stopped"), ""

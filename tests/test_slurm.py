@@ -131,6 +131,28 @@ def test_a_time_limit_too_short_for_an_iteration_before_the_warning_is_refused(
     assert not any(tmp_path.iterdir())  # refused before anything is written
 
 
+@pytest.mark.parametrize("finished", [True, False])
+def test_a_stop_signal_after_the_last_iteration_leaves_the_attempt_finished(
+        tmp_path, monkeypatch, finished):
+    """A training killed by SIGTERM after it wrote ``done.json`` (a preemption landing while the
+    finished process exits) ended a finished attempt; killed before, a stopped one."""
+    for name in ("SLURM_JOB_ID", "SLURM_RESTART_COUNT"):  # not an attempt of a SLURM job here
+        monkeypatch.delenv(name, raising=False)
+    run = tmp_path / "run"
+    run.mkdir()
+    write = f"(Path({str(run)!r}) / 'done.json').write_text('{{}}'); " if finished else ""
+    task = NodeTask([sys.executable, "-c", f"import os, signal; from pathlib import Path; {write}"
+                     "os.kill(os.getpid(), signal.SIGTERM)"], run, {})
+    if finished:
+        assert task() == str(run)
+    else:
+        with pytest.raises(RuntimeError, match="stopped on a signal after iteration 0"):
+            task()
+    (attempt,) = read_attempts(run)
+    assert attempt["exit_code"] == -signal.SIGTERM  # killed by the signal, not caught
+    assert attempt["outcome"] == ("finished" if finished else "stopped")
+
+
 # ---------------------------------------------------------------------- on SLURM
 def is_commit(recorded: str) -> bool:
     """Whether ``recorded`` (git_commit's, ``<sha>`` or ``<sha>-dirty``) names a commit here."""
@@ -388,7 +410,45 @@ def preempting_partition() -> str | None:
 
 
 PREEMPTED_ITERATIONS = 40
-"""The preempted run's length: seconds of tiny iterations left when the urgent job is submitted."""
+"""The preempted run's length: it is paused after its second iteration until SLURM's SIGTERM."""
+
+
+def training_pid(runs_dir: Path) -> int:
+    """The process id of the one training (``launchers/train.py``) writing under ``runs_dir``."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        try:
+            argv = (proc / "cmdline").read_bytes().decode().split("\0")
+        except (OSError, ValueError):
+            continue
+        if len(argv) > 1 and argv[1] == "launchers/train.py" and str(runs_dir) in argv:
+            found.append(int(proc.name))
+    assert len(found) == 1, f"trainings under {runs_dir}: {found}"
+    return found[0]
+
+
+def process_status(pid: int) -> dict[str, str]:
+    """The fields of ``/proc/<pid>/status`` ({}: the process has ended)."""
+    try:
+        text = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return {}
+    return dict(line.split(":\t", 1) for line in text.splitlines() if ":\t" in line)
+
+
+def process_state(pid: int) -> str:
+    """``/proc/<pid>/status``'s state: ``T (stopped)`` for a paused process, "" once ended."""
+    return process_status(pid).get("State", "")
+
+
+def signalled(pid: int, signum: int) -> bool:
+    """Whether ``signum`` is pending for the paused process ``pid``, or it has continued or
+    ended."""
+    status = process_status(pid)
+    if not status.get("State", "").startswith("T"):
+        return True
+    pending = int(status["SigPnd"], 16) | int(status["ShdPnd"], 16)
+    return bool(pending >> (signum - 1) & 1)
 
 
 @slurm
@@ -414,6 +474,12 @@ def test_a_preempted_task_is_requeued_by_slurm_and_resumes_identically(
     deadline = time.monotonic() + WAIT_S
     while len(read_log(run / "log.csv")) < 2 and time.monotonic() < deadline:
         time.sleep(0.05)
+    # the training paused until SLURM's SIGTERM is on its way: however long the urgent job
+    # waits for the scheduler, the preemption lands with most of the run still ahead
+    training = training_pid(tmp_path)
+    os.kill(training, signal.SIGSTOP)
+    while not process_state(training).startswith("T"):
+        time.sleep(0.01)
     cpus = subprocess.run(["sinfo", "-h", "-N", "-p", "urgent", "-o", "%c"], capture_output=True,
                           text=True, check=True).stdout.split()[0]
     urgent = subprocess.run(
@@ -422,6 +488,8 @@ def test_a_preempted_task_is_requeued_by_slurm_and_resumes_identically(
          f"python3 -c 'import time; print(time.time())' > {tmp_path / 'urgent.start'}; sleep 2"],
         capture_output=True, text=True, check=True).stdout.strip()
     jobs.append(urgent)
+    wait_for_jobs(jobs, until=lambda: signalled(training, signal.SIGTERM))
+    os.kill(training, signal.SIGCONT)  # SLURM sends one before its SIGTERM as well
     wait_for_jobs(jobs, until=lambda: bool(read_attempts(run)) and
                   read_attempts(run)[0]["outcome"] != "running")
     assert status_lines(capsys, *base)["rarl seed 0"].startswith(

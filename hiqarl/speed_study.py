@@ -29,7 +29,7 @@ from hiqarl.benchmark import PROTOCOLS
 from hiqarl.benchmark_summary import summarise
 from hiqarl.stored_runs import (CALIBRATION_DIR, CALIBRATION_LABELS, LABELS, METHOD_ORDER,
                                 read_benchmark, run_folders)
-from hiqarl.success_statistics import t_interval, wilson_interval
+from hiqarl.success_statistics import wilson_interval
 
 OPPONENTS = {"benchmark": "trained adversary", "benchmark-greedy": "greedy blocker"}
 """The protocols a speed is measured with, and how the table names their box."""
@@ -128,11 +128,11 @@ def method_rows(groups: list[Path]) -> list[dict[str, Any]]:
             summary = summarise(Path(group), file)
             for method in METHOD_ORDER:
                 if method in summary:
-                    rates = summary[method]["per_seed"]
+                    row = summary[method]
                     rows.append({"experiment": Path(group).name, "speed": speed,
-                                 "opponent": opponent, "method": method, "seeds": len(rates),
-                                 "per_seed": rates, "mean": float(sum(rates) / len(rates)),
-                                 "t_ci95": t_interval(rates)})
+                                 "opponent": opponent, "method": method, "seeds": row["seeds"],
+                                 "per_seed": row["per_seed"], "mean": row["mean"],
+                                 "t_ci95": row["t_ci95"]})
     return sorted(rows, key=lambda r: (r["speed"], r["opponent"]))
 
 

@@ -8,6 +8,7 @@ single-node SLURM on this machine) and are skipped otherwise. SLURM holds a requ
 about two minutes (its BeginTime); :func:`wait_for_jobs` lets the test's own jobs start at once
 (``scontrol update StartTime=now``), as an operator may, to keep the tests short.
 """
+import contextlib
 import json
 import os
 import shutil
@@ -489,7 +490,8 @@ def test_a_preempted_task_is_requeued_by_slurm_and_resumes_identically(
         capture_output=True, text=True, check=True).stdout.strip()
     jobs.append(urgent)
     wait_for_jobs(jobs, until=lambda: signalled(training, signal.SIGTERM))
-    os.kill(training, signal.SIGCONT)  # SLURM sends one before its SIGTERM as well
+    with contextlib.suppress(ProcessLookupError):  # SLURM sends one before its SIGTERM as well,
+        os.kill(training, signal.SIGCONT)          # and the training may have stopped already
     wait_for_jobs(jobs, until=lambda: bool(read_attempts(run)) and
                   read_attempts(run)[0]["outcome"] != "running")
     assert status_lines(capsys, *base)["rarl seed 0"].startswith(
